@@ -1,0 +1,33 @@
+# The virtual environment is created and the package installed by `make setup`;
+# every other target depends on it, so nothing needs installing by hand.
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: setup derive simulate test lint bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+derive: $(STAMP)
+	$(PY) -m derive
+
+simulate: $(STAMP)
+	$(VENV)/bin/highjump simulate --out results/simulate/takeoff.json
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check highjump derive tests bench
+
+test: $(STAMP) lint
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) -m bench
+
+clean:
+	rm -rf $(VENV) results .pytest_cache

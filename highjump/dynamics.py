@@ -1,0 +1,97 @@
+"""Right-hand side of the full takeoff model: generated equations plus the force laws.
+
+State y = [q (14), u (14), theta_cc (10)]; coordinates as in highjump.generated.full
+(COORDINATES). Per evaluation: prescribed elbow and free knee from their splines,
+activations, torque generators, contact and wobbling forces, then M udot = F by Cholesky.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from highjump import forces, prescribed
+from highjump.activation import activation_levels
+from highjump.generated import full as eom
+from highjump.linalg import cholesky_solve
+from highjump.torque_generators import generator_torques, joint_torques
+
+NQ = len(eom.COORDINATES)
+N_GEN = 10
+N_STATE = 2 * NQ + N_GEN
+N_INPUTS = len(eom.INPUTS)
+N_PRESCRIBED = len(eom.PRESCRIBED)
+# where the torque-driven joint angles sit in q (ankle, knee, hip, shoulder, free hip)
+JOINT_Q = np.array([eom.COORDINATES.index(f"theta_{j}") for j in
+                    ("ankle", "knee", "hip", "shoulder", "free_hip")], dtype=np.int64)
+WOBBLE_Q = np.array([eom.COORDINATES.index(f"wobble_{s}_x") for s in eom.WOBBLING_SEGMENTS],
+                    dtype=np.int64)
+CONTACT_INPUT = eom.INPUTS.index("force_toe_x")
+WOBBLE_INPUT = eom.INPUTS.index(f"force_wobble_{eom.WOBBLING_SEGMENTS[0]}_x")
+
+# auxiliary quantities each evaluation reports (for histories)
+AUX_CONTACT = slice(0, 4)        # toe Fx, toe Fy, heel Fx, heel Fy (N)
+AUX_TORQUES = slice(4, 14)       # generator torques (N m)
+AUX_ACTIVATIONS = slice(14, 24)  # activations
+N_AUX = 24
+
+
+class Workspace:
+    """Preallocated arrays the right-hand side writes into (one per simulation thread)."""
+
+    def __init__(self):
+        self.M = np.zeros((NQ, NQ))
+        self.F = np.zeros(NQ)
+        self.r = np.zeros(max(N_PRESCRIBED, 1))
+        self.inputs = np.zeros(N_INPUTS)
+        self.kin = np.zeros(8)
+        self.act = np.zeros(N_GEN)
+        self.torque = np.zeros(N_GEN)
+        self.theta_j = np.zeros(5)
+        self.aux = np.zeros(N_AUX)
+
+    def arrays(self):
+        return (self.M, self.F, self.r, self.inputs, self.kin, self.act, self.torque,
+                self.theta_j, self.aux)
+
+
+@njit(cache=True)
+def rhs(t, y, dy, model, controls, work):
+    """dy = f(t, y). Returns False when the mass matrix is not positive definite.
+
+    model = (p, gen, cc_damping, contact, wobble, pp_breaks, pp_coefs, pp_n, anchors)
+    controls = activation parameters (55); work = Workspace.arrays().
+    """
+    p, gen, cc_damping, contact, wobble, pp_breaks, pp_coefs, pp_n, anchors = model
+    M, F, r, inputs, kin, act, torque, theta_j, aux = work
+    q = y[:NQ]
+    u = y[NQ:2 * NQ]
+    theta_cc = y[2 * NQ:]
+
+    prescribed.evaluate_all(pp_breaks, pp_coefs, pp_n, t, r)
+    activation_levels(t, controls, act)
+    for j in range(5):
+        theta_j[j] = q[JOINT_Q[j]]
+    generator_torques(t, act, theta_j, theta_cc, gen, cc_damping, torque, dy[2 * NQ:])
+    joint_torques(torque, inputs[:5])
+
+    eom.contact_kinematics(q, u, r, p, kin)
+    forces.contact_forces(kin, anchors, contact, inputs[CONTACT_INPUT:CONTACT_INPUT + 4])
+    for w in range(WOBBLE_Q.shape[0]):
+        for axis in range(2):
+            k = WOBBLE_Q[w] + axis
+            inputs[WOBBLE_INPUT + 2 * w + axis] = forces.wobbling_force(
+                q[k], u[k], wobble[w, forces.WOB_K], wobble[w, forces.WOB_K3],
+                wobble[w, forces.WOB_C])
+
+    eom.mass_matrix_forcing(q, u, r, p, inputs, M, F)
+    for i in range(NQ):
+        dy[i] = u[i]
+    ok = cholesky_solve(M, F, dy[NQ:2 * NQ])
+
+    for i in range(4):
+        aux[i] = inputs[CONTACT_INPUT + i]
+    for g in range(N_GEN):
+        aux[4 + g] = torque[g]
+        aux[14 + g] = act[g]
+    return ok

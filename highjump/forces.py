@@ -1,0 +1,71 @@
+"""Passive force laws evaluated at every right-hand-side call: foot-ground and wobbling masses.
+
+Foot-ground (toe and heel, each while the point is below the ground, y < 0), after the form
+of the Yeadon group's sprint and jump models as implemented in public code (Rottier's
+SprintingModel, literature.md section 3): vertical force from a linear spring with damping
+proportional to penetration depth (Hunt-Crossley with exponent 1, so the force is continuous
+at touchdown and lift-off), horizontal force proportional to the vertical load. Our one
+change is a smooth Coulomb limit (tanh, friction coefficient mu) so that a fast-sliding heel
+at touchdown cannot take more than mu times the load:
+
+    d  = -y,  Fy = max(0, kv d - cv d y'),
+    Fx = -mu Fy tanh((kh (x - x0) + ch x') / mu),   x0 = where the point touched down.
+
+Wobbling mass, per axis of its segment's frame (literature.md section 3, Pain & Challis):
+    F = -k d - k3 d^3 - c d'
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+# contact parameter slots
+HEEL_KV, TOE_KV, CV, KH, CH, MU = range(6)
+CONTACT_PARAMETERS = (
+    "heel_vertical_stiffness_n_m", "toe_vertical_stiffness_n_m", "vertical_damping_n_s_m2",
+    "horizontal_stiffness_1_m", "horizontal_damping_s_m", "friction_coefficient",
+)
+# wobbling parameter slots (one row per wobbling segment)
+WOB_K, WOB_K3, WOB_C = range(3)
+
+
+@njit(cache=True)
+def point_contact(y, x, vx, vy, anchor_x, kv, cv, kh, ch, mu):
+    """(Fx, Fy) on one foot point; anchor_x is NaN until the point has touched down."""
+    if y >= 0.0:
+        return 0.0, 0.0
+    depth = -y
+    fy = kv * depth - cv * depth * vy
+    if fy <= 0.0:
+        return 0.0, 0.0
+    stretch = 0.0 if math.isnan(anchor_x) else x - anchor_x
+    fx = -mu * fy * math.tanh((kh * stretch + ch * vx) / mu)
+    return fx, fy
+
+
+@njit(cache=True)
+def contact_forces(kin, anchors, contact, out):
+    """kin = generated contact_kinematics (toe x, y, vx, vy, heel x, y, vx, vy).
+
+    out = (toe Fx, toe Fy, heel Fx, heel Fy), the order of the generated INPUTS.
+    """
+    fx, fy = point_contact(kin[1], kin[0], kin[2], kin[3], anchors[0], contact[TOE_KV],
+                           contact[CV], contact[KH], contact[CH], contact[MU])
+    out[0] = fx
+    out[1] = fy
+    fx, fy = point_contact(kin[5], kin[4], kin[6], kin[7], anchors[1], contact[HEEL_KV],
+                           contact[CV], contact[KH], contact[CH], contact[MU])
+    out[2] = fx
+    out[3] = fy
+
+
+@njit(cache=True)
+def wobbling_force(d, v, k, k3, c):
+    return -k * d - k3 * d * d * d - c * v
+
+
+@njit(cache=True)
+def wobbling_energy(d, k, k3):
+    return 0.5 * k * d * d + 0.25 * k3 * d * d * d * d

@@ -1,0 +1,101 @@
+"""Pack an athlete into the numeric arrays the generated equations and force laws take.
+
+The athlete file speaks anatomy (a segment's CoM from its proximal joint, anterior offsets);
+the generated code speaks segment frames whose origin is the joint the segment hangs from
+walking the chain from the takeoff foot (derive/model.py). This module converts one to the
+other, splits wobbling segments into fixed and wobbling parts, and orders everything by the
+generated PARAMETERS tuple.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from highjump import forces
+from highjump.prescribed import PrescribedMotion
+
+GRAVITY_M_S2 = 9.81
+
+# +1: the segment frame's x axis runs from the anatomical proximal joint to the distal one;
+# -1: it runs the other way (takeoff shank and thigh, walked from the foot up).
+_FRAME_FROM_PROXIMAL = {"shank": -1, "thigh": -1, "trunk": +1, "upper_arm": +1,
+                        "lower_arm": +1, "free_thigh": +1, "free_shank": +1}
+# the frame's +y axis (90 deg anticlockwise of +x) is anterior (+1) or posterior (-1) when
+# standing upright facing +x
+_Y_ANTERIOR = {"shank": -1, "thigh": -1, "trunk": -1, "upper_arm": +1, "lower_arm": +1,
+               "free_thigh": +1, "free_shank": +1}
+
+
+def frame_geometry(athlete) -> dict[str, float]:
+    """Segment-frame parameters by generated name, before wobbling masses are split."""
+    values: dict[str, float] = {"g": GRAVITY_M_S2}
+    for name, seg in athlete.segments.items():
+        values[f"mass_{name}"] = seg.mass_kg
+        values[f"inertia_{name}"] = seg.inertia_about_com_kg_m2
+        values[f"length_{name}"] = seg.length_m
+        if name == "foot":
+            values.update(com_x_foot=seg.com_x_m, com_y_foot=seg.com_y_m, toe_x=seg.toe_x_m,
+                          heel_x=seg.heel_x_m, sole_y=seg.sole_y_m)
+            continue
+        along = seg.com_from_proximal_m
+        if _FRAME_FROM_PROXIMAL[name] < 0:
+            along = seg.length_m - along
+        values[f"com_x_{name}"] = along
+        values[f"com_y_{name}"] = _Y_ANTERIOR[name] * seg.com_perp_m
+    return values
+
+
+def parameter_vector(athlete, names: tuple[str, ...]) -> np.ndarray:
+    """Parameters in the order `names` (a generated PARAMETERS tuple)."""
+    values = frame_geometry(athlete)
+    for seg, wob in athlete.wobbling.items():
+        frac = wob.wobbling_mass_fraction
+        # both parts keep the segment's mass centre and radius of gyration (estimate)
+        for part, share in (("fixed", 1.0 - frac), ("wobbling", frac)):
+            values[f"mass_{seg}_{part}"] = share * values[f"mass_{seg}"]
+            values[f"inertia_{seg}_{part}"] = share * values[f"inertia_{seg}"]
+    missing = [n for n in names if n not in values]
+    if missing:
+        raise KeyError(f"athlete lacks model parameters: {', '.join(missing)}")
+    return np.array([values[n] for n in names], dtype=np.float64)
+
+
+@dataclass
+class ModelArrays:
+    """Everything the right-hand side needs, as Numba-friendly arrays."""
+
+    p: np.ndarray
+    gen: np.ndarray
+    cc_damping: float
+    contact: np.ndarray
+    wobble: np.ndarray
+    prescribed: PrescribedMotion
+    gravity: float = GRAVITY_M_S2
+    anchors: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+
+    def packed(self) -> tuple:
+        pm = self.prescribed
+        return (self.p, self.gen, self.cc_damping, self.contact, self.wobble, pm.breaks,
+                pm.coefs, pm.n_pieces, self.anchors)
+
+    def with_contact(self, contact: np.ndarray) -> ModelArrays:
+        return ModelArrays(self.p, self.gen, self.cc_damping,
+                           np.asarray(contact, dtype=np.float64), self.wobble,
+                           self.prescribed, self.gravity)
+
+
+def build_model(athlete, prescribed: PrescribedMotion, eom) -> ModelArrays:
+    contact = np.array([getattr(athlete.contact, k) for k in forces.CONTACT_PARAMETERS])
+    wobble = np.array([[athlete.wobbling[s].stiffness_n_m,
+                        athlete.wobbling[s].stiffness_cubic_n_m3,
+                        athlete.wobbling[s].damping_n_s_m] for s in eom.WOBBLING_SEGMENTS])
+    return ModelArrays(
+        p=parameter_vector(athlete, eom.PARAMETERS),
+        gen=np.ascontiguousarray(athlete.generator_array(), dtype=np.float64),
+        cc_damping=float(athlete.cc_damping_n_m_s_rad),
+        contact=contact,
+        wobble=wobble.reshape(len(eom.WOBBLING_SEGMENTS), 3),
+        prescribed=prescribed,
+    )

@@ -1,0 +1,176 @@
+"""One simulated takeoff: from touchdown to the instant the foot leaves the ground.
+
+`Simulator` holds the packed model and preallocated work arrays, so an optimiser can call
+`run` millions of times without allocation in the loop. A run that fails (non-finite state,
+mass matrix not positive definite, penetration beyond a bound, no takeoff in time) returns a
+flagged `TakeoffResult` with the reason; it never raises.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from highjump import forces, prescribed
+from highjump.dynamics import NQ, N_AUX, N_STATE, Workspace, rhs
+from highjump.generated import full as eom
+from highjump.integrator import Stages, rk4_step
+from highjump.model import ModelArrays
+from highjump.touchdown import initial_state
+
+DEFAULT_STEP_S = 0.0005
+DEFAULT_MAX_TIME_S = 0.5
+DEFAULT_MAX_DEPTH_M = 0.06
+FLIGHT_WINDOW_S = 0.1
+
+TAKEOFF, NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP, NO_TAKEOFF = range(5)
+STATUS = {
+    TAKEOFF: "takeoff",
+    NOT_FINITE: "state became non-finite (NaN or inf)",
+    NOT_POSITIVE_DEFINITE: "mass matrix not positive definite",
+    TOO_DEEP: "a foot point penetrated the ground beyond the depth bound",
+    NO_TAKEOFF: "no takeoff within the time limit",
+}
+_Q = {name: i for i, name in enumerate(eom.COORDINATES)}
+
+
+@njit(cache=True)
+def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux):
+    """Step until takeoff; returns (status, number of steps taken)."""
+    p = model[0]
+    contact = model[3]
+    pp_breaks, pp_coefs, pp_n, anchors = model[5], model[6], model[7], model[8]
+    r, kin = work[2], work[4]
+    f = np.empty(4)
+    max_steps = hist_y.shape[0] - 1
+    started = False
+    for n in range(max_steps):
+        t = n * dt
+        hist_y[n] = y
+        if not rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n]):
+            hist_y[n + 1] = y
+            return NOT_POSITIVE_DEFINITE, n + 1
+        hist_y[n + 1] = y
+        for i in range(y.shape[0]):
+            if not math.isfinite(y[i]):
+                return NOT_FINITE, n + 1
+        prescribed.evaluate_all(pp_breaks, pp_coefs, pp_n, t + dt, r)
+        eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, p, kin)
+        if kin[1] < -max_depth or kin[5] < -max_depth:
+            return TOO_DEEP, n + 1
+        # contact points: anchor where each touches down, release when it leaves
+        for c in range(2):
+            x, h = kin[4 * c], kin[4 * c + 1]
+            if h < 0.0:
+                if math.isnan(anchors[c]):
+                    anchors[c] = x
+            else:
+                anchors[c] = np.nan
+        forces.contact_forces(kin, anchors, contact, f)
+        loaded = f[1] > 0.0 or f[3] > 0.0
+        if loaded:
+            started = True
+        elif started:
+            return TAKEOFF, n + 1
+    return NO_TAKEOFF, max_steps
+
+
+@dataclass
+class TakeoffResult:
+    ok: bool
+    status: str
+    contact_time_s: float = math.nan
+    peak_height_m: float = math.nan
+    takeoff_com_m: tuple = (math.nan, math.nan)
+    takeoff_com_velocity_m_s: tuple = (math.nan, math.nan)
+    angular_momentum_kg_m2_s: float = math.nan  # forward somersault component, -H_z
+    knee_takeoff_deg: float = math.nan
+    ankle_takeoff_deg: float = math.nan
+    knee_flight_max_deg: float = math.nan
+    ankle_flight_max_deg: float = math.nan
+    histories: dict = field(default_factory=dict, repr=False)
+
+    def summary(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "histories"}
+
+
+def flight_extrapolated_max(theta, omega, alpha, window=FLIGHT_WINDOW_S) -> float:
+    """Largest angle over the first `window` s of flight at constant angular acceleration."""
+    candidates = [theta, theta + omega * window + 0.5 * alpha * window**2]
+    if alpha != 0.0:
+        tau = -omega / alpha
+        if 0.0 < tau < window:
+            candidates.append(theta + omega * tau + 0.5 * alpha * tau**2)
+    return max(candidates)
+
+
+class Simulator:
+    """Simulate takeoffs of one athlete from one set of touchdown conditions."""
+
+    def __init__(self, model: ModelArrays, touchdown: dict, step_s: float = DEFAULT_STEP_S,
+                 max_time_s: float = DEFAULT_MAX_TIME_S,
+                 max_depth_m: float = DEFAULT_MAX_DEPTH_M):
+        self.model = model
+        self.touchdown = touchdown
+        self.step_s = step_s
+        self.max_depth_m = max_depth_m
+        n_steps = int(math.ceil(max_time_s / step_s))
+        self.hist_y = np.zeros((n_steps + 1, N_STATE))
+        self.hist_aux = np.zeros((n_steps + 1, N_AUX))
+        self.work = Workspace()
+        self.stages = Stages(N_STATE)
+
+    def initial_state(self, controls: np.ndarray) -> np.ndarray:
+        return initial_state(self.model, self.touchdown, controls)
+
+    def run(self, controls: np.ndarray, keep_histories: bool = True) -> TakeoffResult:
+        controls = np.ascontiguousarray(controls, dtype=np.float64)
+        model = self.model
+        model.anchors[:] = np.nan
+        y = self.initial_state(controls)
+        # the heel touches down at t = 0
+        model.anchors[1] = self._heel_x(y)
+        work = self.work.arrays()
+        status, n = _integrate(y, model.packed(), controls, self.step_s, self.max_depth_m,
+                               work, self.stages.arrays(), self.hist_y, self.hist_aux)
+        t_end = n * self.step_s
+        if status != TAKEOFF:
+            return TakeoffResult(ok=False, status=STATUS[status], contact_time_s=t_end,
+                                 histories=self._histories(n) if keep_histories else {})
+        # accelerations and auxiliaries at the takeoff state
+        dy = np.zeros(N_STATE)
+        rhs(t_end, y, dy, model.packed(), controls, work)
+        self.hist_aux[n] = work[-1]
+        r = model.prescribed.at(t_end)
+        out = np.zeros(len(eom.BODY_OUTPUTS))
+        eom.body_outputs(y[:NQ], y[NQ:2 * NQ], r, model.p, out)
+        com_x, com_y, vx, vy, h_z = out[:5]
+        g = model.gravity
+        knee = (y[_Q["theta_knee"]], y[NQ + _Q["theta_knee"]], dy[NQ + _Q["theta_knee"]])
+        ankle = (y[_Q["theta_ankle"]], y[NQ + _Q["theta_ankle"]], dy[NQ + _Q["theta_ankle"]])
+        return TakeoffResult(
+            ok=True, status=STATUS[TAKEOFF], contact_time_s=t_end,
+            peak_height_m=float(com_y + max(vy, 0.0) ** 2 / (2 * g)),
+            takeoff_com_m=(float(com_x), float(com_y)),
+            takeoff_com_velocity_m_s=(float(vx), float(vy)),
+            angular_momentum_kg_m2_s=float(-h_z),
+            knee_takeoff_deg=math.degrees(knee[0]),
+            ankle_takeoff_deg=math.degrees(ankle[0]),
+            knee_flight_max_deg=math.degrees(flight_extrapolated_max(*knee)),
+            ankle_flight_max_deg=math.degrees(flight_extrapolated_max(*ankle)),
+            histories=self._histories(n) if keep_histories else {},
+        )
+
+    def _heel_x(self, y):
+        kin = np.zeros(8)
+        eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], self.model.prescribed.at(0.0),
+                               self.model.p, kin)
+        return kin[4]
+
+    def _histories(self, n: int) -> dict:
+        t = np.arange(n + 1) * self.step_s
+        return {"time_s": t, "state": self.hist_y[: n + 1].copy(),
+                "aux": self.hist_aux[: n + 1].copy()}

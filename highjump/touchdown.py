@@ -1,0 +1,100 @@
+"""Touchdown conditions (the paper's Table 1) and the initial state they imply.
+
+Configuration and angular velocities come from the table; the foot's orientation follows from
+the chain (docs/conventions.md); the foot is placed with the heel on the ground at x = 0; the
+ankle's velocity is chosen so the mass centre has the table's velocity; wobbling masses start
+at rest relative to their segments; CC angles are consistent with the initial torques.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from highjump.activation import activation_levels
+from highjump.generated import full as eom
+from highjump.torque_generators import initial_cc_angles
+
+TABLE1_PATH = Path(__file__).parent / "data" / "touchdown" / "wilson_table1.toml"
+ANGLES = ("ankle", "knee", "hip", "shoulder", "elbow", "free_hip", "free_knee", "trunk")
+NQ = len(eom.COORDINATES)
+
+
+class TouchdownFileError(ValueError):
+    pass
+
+
+def load_touchdown(path: str | Path = TABLE1_PATH) -> dict:
+    """Touchdown conditions in SI: {'com_velocity': (vx, vy), joint: (rad, rad/s), ...}."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise TouchdownFileError(f"{path}: cannot read touchdown file: {err}") from err
+
+    def number(table: str, key: str, unit: str) -> float:
+        tab = data.get(table)
+        if not isinstance(tab, dict) or key not in tab:
+            raise TouchdownFileError(f"{path}: missing key '{table}.{key}' (a number, {unit})")
+        value = tab[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise TouchdownFileError(
+                f"{path}: '{table}.{key}' = {value!r}: expected a number in {unit}")
+        return float(value)
+
+    td = {"source": data.get("touchdown", {}).get("source", "")}
+    td["com_velocity"] = (number("touchdown", "com_vx_m_s", "m/s"),
+                          number("touchdown", "com_vy_m_s", "m/s"))
+    for name in ANGLES:
+        td[name] = (math.radians(number("touchdown", f"{name}_deg", "deg")),
+                    math.radians(number("touchdown", f"{name}_deg_s", "deg/s")))
+    if "interim_prescribed" in data:
+        td["interim_prescribed"] = {
+            j: (math.radians(number("interim_prescribed", f"{j}_target_deg", "deg")),
+                number("interim_prescribed", f"{j}_target_time_s", "s"))
+            for j in ("elbow", "free_knee")}
+    return td
+
+
+def configuration(td: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Joint-level q and u (ankle position and velocity still zero) from the table."""
+    q = np.zeros(NQ)
+    u = np.zeros(NQ)
+    idx = {n: i for i, n in enumerate(eom.COORDINATES)}
+    # phi_trunk = pi - theta_trunk; walk the chain down to the foot
+    phi_trunk = math.pi - td["trunk"][0]
+    dphi_trunk = -td["trunk"][1]
+    (ta, wa), (tk, wk), (th, wh) = td["ankle"], td["knee"], td["hip"]
+    q[idx["phi_foot"]] = phi_trunk - ta + tk - th
+    u[idx["phi_foot"]] = dphi_trunk - wa + wk - wh
+    for joint in eom.FREE_JOINTS:
+        q[idx[f"theta_{joint}"]], u[idx[f"theta_{joint}"]] = td[joint]
+    return q, u
+
+
+def initial_state(model, td: dict, controls: np.ndarray) -> np.ndarray:
+    """Full state [q, u, theta_cc] at touchdown for the packed `model` (ModelArrays)."""
+    q, u = configuration(td)
+    r = model.prescribed.at(0.0)
+    kin = np.zeros(8)
+    # heel on the ground at x = 0
+    eom.contact_kinematics(q, u, r, model.p, kin)
+    q[0] -= kin[4]
+    q[1] -= kin[5]
+    # mass-centre velocity: every part moves with the ankle's velocity plus its own
+    out = np.zeros(len(eom.BODY_OUTPUTS))
+    eom.body_outputs(q, u, r, model.p, out)
+    vx, vy = td["com_velocity"]
+    u[0] = vx - out[2]
+    u[1] = vy - out[3]
+    act = np.zeros(10)
+    activation_levels(0.0, controls, act)
+    joint_idx = [eom.COORDINATES.index(f"theta_{j}")
+                 for j in ("ankle", "knee", "hip", "shoulder", "free_hip")]
+    theta_cc = np.zeros(10)
+    initial_cc_angles(act, q[joint_idx].copy(), u[joint_idx].copy(), model.gen,
+                      model.cc_damping, theta_cc)
+    return np.concatenate([q, u, theta_cc])
