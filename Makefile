@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup derive simulate test lint bench clean
+.PHONY: setup derive simulate test lint bench convergence figures clean
 
 setup: $(STAMP)
 
@@ -15,10 +15,10 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 derive: $(STAMP)
-	$(PY) -m derive
+	PYTHONHASHSEED=0 $(PY) -m derive
 
 simulate: $(STAMP)
-	$(VENV)/bin/highjump simulate --out results/simulate/takeoff.json
+	$(VENV)/bin/highjump simulate --out results/simulate/takeoff.json --plot results/simulate/takeoff.png
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check highjump derive tests bench
@@ -31,3 +31,10 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) results .pytest_cache
+
+convergence: $(STAMP)
+	$(PY) -m bench.step_convergence
+
+figures: $(STAMP)
+	$(VENV)/bin/highjump figure1 --out docs/figure1.png
+	$(VENV)/bin/highjump plot-activations --out results/starting_guess_activations.png

@@ -202,7 +202,7 @@ def derive(variant: Variant) -> Symbolics:
         repl[fn.diff(t, 2)] = s2
         repl[fn.diff(t)] = s1
         prescribed += [s0, s1, s2]
-    for name, qi, ui in zip(q_names, q, u, strict=True):
+    for name, ui in zip(q_names, u, strict=True):
         repl[ui] = _sym("u_" + name)
     for name, qi in zip(q_names, q, strict=True):
         repl[qi] = _sym(name)

@@ -15,13 +15,13 @@ import numpy as np
 from numba import njit
 
 from highjump import forces, prescribed
-from highjump.dynamics import NQ, N_AUX, N_STATE, Workspace, rhs
+from highjump.dynamics import N_AUX, N_STATE, NQ, Workspace, rhs
 from highjump.generated import full as eom
 from highjump.integrator import Stages, rk4_step
 from highjump.model import ModelArrays
 from highjump.touchdown import initial_state
 
-DEFAULT_STEP_S = 0.0005
+DEFAULT_STEP_S = 0.0004
 DEFAULT_MAX_TIME_S = 0.5
 DEFAULT_MAX_DEPTH_M = 0.06
 FLIGHT_WINDOW_S = 0.1
@@ -46,7 +46,7 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
     r, kin = work[2], work[4]
     f = np.empty(4)
     max_steps = hist_y.shape[0] - 1
-    started = False
+    toe_landed = False
     for n in range(max_steps):
         t = n * dt
         hist_y[n] = y
@@ -70,10 +70,10 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
             else:
                 anchors[c] = np.nan
         forces.contact_forces(kin, anchors, contact, f)
-        loaded = f[1] > 0.0 or f[3] > 0.0
-        if loaded:
-            started = True
-        elif started:
+        # takeoff is toe-off: the heel may bounce before the foot is flat
+        if f[1] > 0.0:
+            toe_landed = True
+        elif toe_landed and f[3] <= 0.0:
             return TAKEOFF, n + 1
     return NO_TAKEOFF, max_steps
 

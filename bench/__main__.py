@@ -1,0 +1,115 @@
+"""`make bench`: right-hand-side cost and takeoff simulations per second on one core.
+
+Each figure is the median of several repeats measured in this one run; the baseline for the linear
+solve is numpy.linalg.solve (LAPACK through Numba) on the same mass matrix, so the ratio shows
+what the hand-written Cholesky buys.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import numpy as np
+from numba import njit
+
+from highjump.activation import STARTING_GUESS_PATH, load_activations
+from highjump.api import load_simulator
+from highjump.dynamics import N_STATE, rhs
+from highjump.generated import full as eom
+from highjump.linalg import cholesky_solve
+
+
+@njit(cache=True)
+def _rhs_loop(n, y, dy, model, controls, work):
+    for i in range(n):
+        rhs(1e-3 * (i % 100), y, dy, model, controls, work)
+
+
+@njit(cache=True)
+def _solve_loop_cholesky(n, M, F, x, scratch):
+    for _ in range(n):
+        scratch[:] = M
+        cholesky_solve(scratch, F, x)
+
+
+@njit(cache=True)
+def _solve_loop_lapack(n, M, F, x, scratch):
+    for _ in range(n):
+        scratch[:] = M
+        x[:] = np.linalg.solve(scratch, F)
+
+
+def _median_time(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--json", help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+
+    sim = load_simulator()
+    controls = load_activations(STARTING_GUESS_PATH)
+    y0 = sim.initial_state(controls)
+    dy = np.zeros(N_STATE)
+    model = sim.model.packed()
+    work = sim.work.arrays()
+    n_rhs = 20000
+    _rhs_loop(10, y0.copy(), dy, model, controls, work)
+    t_rhs = _median_time(lambda: _rhs_loop(n_rhs, y0.copy(), dy, model, controls, work),
+                         args.repeats) / n_rhs
+
+    M = np.zeros_like(sim.work.M)
+    F = np.zeros_like(sim.work.F)
+    nq = M.shape[0]
+    eom.mass_matrix_forcing(y0[:nq], y0[nq:2 * nq], sim.model.prescribed.at(0.0),
+                            sim.model.p, sim.work.inputs, M, F)
+    x, scratch = np.zeros(nq), np.zeros_like(M)
+    n_solve = 20000
+    timings = {}
+    for name, loop in (("cholesky", _solve_loop_cholesky), ("lapack", _solve_loop_lapack)):
+        loop(10, M, F, x, scratch)
+        timings[name] = _median_time(lambda loop=loop: loop(n_solve, M, F, x, scratch),
+                                     args.repeats) / n_solve
+
+    sim.run(controls, keep_histories=False)
+    n_sims = 50
+    t_sim = _median_time(lambda: [sim.run(controls, keep_histories=False)
+                                  for _ in range(n_sims)], args.repeats) / n_sims
+    result = sim.run(controls, keep_histories=False)
+    steps = round(result.contact_time_s / sim.step_s)
+    figures = {
+        "step_s": sim.step_s,
+        "rhs_us": t_rhs * 1e6,
+        "takeoff_simulations_per_s": 1.0 / t_sim,
+        "simulation_ms": t_sim * 1e3,
+        "steps_per_simulation": steps,
+        "rhs_share_of_simulation": 4 * steps * t_rhs / t_sim,
+        "solve_cholesky_us": timings["cholesky"] * 1e6,
+        "solve_lapack_us": timings["lapack"] * 1e6,
+    }
+    print(f"integration step           {sim.step_s * 1e3:.3f} ms ({steps} steps to takeoff)")
+    print(f"right-hand side            {t_rhs * 1e6:.2f} us per evaluation (median of "
+          f"{args.repeats})")
+    print(f"takeoff simulation         {t_sim * 1e3:.2f} ms -> {1 / t_sim:.0f} simulations/s "
+          "on one core")
+    print(f"linear solve ({nq}x{nq})        Cholesky {timings['cholesky'] * 1e6:.2f} us, "
+          f"numpy.linalg.solve {timings['lapack'] * 1e6:.2f} us "
+          f"(x{timings['lapack'] / timings['cholesky']:.1f})")
+    print(f"RHS share of a simulation  {figures['rhs_share_of_simulation']:.0%}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(figures, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()

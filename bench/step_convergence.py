@@ -1,0 +1,38 @@
+"""`make convergence`: the step-size study behind the default integration step.
+
+Runs the starting-guess takeoff at halving steps and prints a Markdown table of peak height,
+contact time, takeoff angular momentum and cost against the finest step.
+"""
+
+from __future__ import annotations
+
+import time
+
+from highjump.activation import STARTING_GUESS_PATH, load_activations
+from highjump.api import load_simulator
+
+STEPS_S = (2e-3, 1e-3, 5e-4, 4e-4, 2e-4, 1e-4, 5e-5, 2.5e-5)
+
+
+def main() -> None:
+    controls = load_activations(STARTING_GUESS_PATH)
+    rows = []
+    for step in STEPS_S:
+        sim = load_simulator(step_s=step)
+        result = sim.run(controls, keep_histories=False)
+        start = time.perf_counter()
+        sim.run(controls, keep_histories=False)
+        rows.append((step, result, time.perf_counter() - start))
+    ref = rows[-1][1]
+    print("| step (ms) | status | peak height (m) | difference from finest (mm) | "
+          "contact time (s) | angular momentum (kg m^2/s) | one simulation (ms) |")
+    print("|---|---|---|---|---|---|---|")
+    for step, r, cost in rows:
+        diff = (r.peak_height_m - ref.peak_height_m) * 1e3 if r.ok else float("nan")
+        print(f"| {step * 1e3:g} | {r.status if r.ok else 'failed: ' + r.status} | "
+              f"{r.peak_height_m:.5f} | {diff:+.3f} | {r.contact_time_s:.4f} | "
+              f"{r.angular_momentum_kg_m2_s:.3f} | {cost * 1e3:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

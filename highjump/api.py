@@ -1,0 +1,104 @@
+"""Convenience entry points: build a simulator from files, tabulate a result for people.
+
+Everything here is outside the hot path: it loads files, converts to degrees and named
+columns, and writes JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from highjump.athlete import load_athlete
+from highjump.dynamics import AUX_ACTIVATIONS, AUX_CONTACT, AUX_TORQUES, NQ
+from highjump.generated import full as eom
+from highjump.model import build_model
+from highjump.prescribed import interim_motion
+from highjump.simulation import DEFAULT_STEP_S, Simulator, TakeoffResult
+from highjump.torque_generators import GENERATOR_NAMES
+from highjump.touchdown import TABLE1_PATH, load_touchdown
+
+ANGLE_COLUMNS = ("ankle", "knee", "hip", "shoulder", "elbow", "free_hip", "free_knee",
+                 "trunk")
+
+
+def load_simulator(athlete_path=None, touchdown_path=TABLE1_PATH, step_s=DEFAULT_STEP_S,
+                   prescribed=None) -> Simulator:
+    """A Simulator for an athlete file and touchdown file (defaults: the shipped ones).
+
+    Without `prescribed`, the elbow and free knee follow the touchdown file's interim history.
+    """
+    athlete = load_athlete(athlete_path)
+    td = load_touchdown(touchdown_path)
+    if prescribed is None:
+        prescribed = interim_motion({j: td[j] for j in ("elbow", "free_knee")},
+                                    td["interim_prescribed"])
+    sim = Simulator(build_model(athlete, prescribed, eom), td, step_s=step_s)
+    sim.athlete = athlete
+    return sim
+
+
+def joint_angle_table(sim: Simulator, time_s: np.ndarray, state: np.ndarray) -> dict:
+    """Figure 1 angles (deg) over time: the model's q plus the prescribed joints and trunk."""
+    idx = {n: i for i, n in enumerate(eom.COORDINATES)}
+    seg = np.zeros(len(eom.SEGMENT_ANGLES))
+    table = {f"{a}_deg": np.zeros(len(time_s)) for a in ANGLE_COLUMNS}
+    for k, t in enumerate(time_s):
+        q, u = state[k, :NQ], state[k, NQ:2 * NQ]
+        r = sim.model.prescribed.at(t)
+        for name in ANGLE_COLUMNS[:-1]:
+            key = f"theta_{name}"
+            value = q[idx[key]] if key in idx else r[3 * eom.PRESCRIBED_JOINTS.index(name)]
+            table[f"{name}_deg"][k] = math.degrees(value)
+        eom.segment_angles(q, u, r, sim.model.p, seg)
+        table["trunk_deg"][k] = 180.0 - math.degrees(seg[eom.SEGMENT_ANGLES.index("phi_trunk")])
+    return table
+
+
+def history_columns(sim: Simulator, result: TakeoffResult) -> dict:
+    """Named columns with units, one row per integration step."""
+    h = result.histories
+    t, state, aux = h["time_s"], h["state"], h["aux"]
+    cols: dict = {"time_s": t}
+    cols.update(joint_angle_table(sim, t, state))
+    body = np.zeros((len(t), len(eom.BODY_OUTPUTS)))
+    for k, tk in enumerate(t):
+        eom.body_outputs(state[k, :NQ], state[k, NQ:2 * NQ], sim.model.prescribed.at(tk),
+                         sim.model.p, body[k])
+    bi = {n: i for i, n in enumerate(eom.BODY_OUTPUTS)}
+    cols.update(com_x_m=body[:, bi["com_x"]], com_y_m=body[:, bi["com_y"]],
+                com_vx_m_s=body[:, bi["com_vx"]], com_vy_m_s=body[:, bi["com_vy"]],
+                angular_momentum_kg_m2_s=-body[:, bi["angular_momentum_z"]])
+    for k, name in enumerate(("toe_fx_n", "toe_fy_n", "heel_fx_n", "heel_fy_n")):
+        cols[name] = aux[:, AUX_CONTACT][:, k]
+    for k, name in enumerate(GENERATOR_NAMES):
+        cols[f"{name}_torque_n_m"] = aux[:, AUX_TORQUES][:, k]
+        cols[f"{name}_activation"] = aux[:, AUX_ACTIVATIONS][:, k]
+    return cols
+
+
+def result_json(sim: Simulator, result: TakeoffResult, extra: dict | None = None) -> dict:
+    doc = {
+        "athlete": getattr(getattr(sim, "athlete", None), "name", None),
+        "synthetic_athlete": bool(getattr(getattr(sim, "athlete", None), "synthetic", False)),
+        "touchdown_source": sim.touchdown.get("source", ""),
+        "prescribed_source": sim.model.prescribed.source,
+        "step_s": sim.step_s,
+        "summary": result.summary(),
+    }
+    if extra:
+        doc.update(extra)
+    if result.histories:
+        doc["histories"] = {k: np.asarray(v).tolist()
+                            for k, v in history_columns(sim, result).items()}
+    return doc
+
+
+def write_json(path: str | Path, doc: dict) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=1, allow_nan=True))
+    return path

@@ -1,0 +1,110 @@
+"""The `highjump` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _simulate(args) -> int:
+    from highjump.activation import STARTING_GUESS_PATH, load_activations
+    from highjump.api import load_simulator, result_json, write_json
+
+    sim = load_simulator(args.athlete, args.touchdown, step_s=args.step)
+    controls = load_activations(args.activations or STARTING_GUESS_PATH)
+    result = sim.run(controls)
+    s = result
+    synthetic = " (synthetic athlete)" if getattr(sim.athlete, "synthetic", False) else ""
+    print(f"athlete: {sim.athlete.name}{synthetic}")
+    print(f"activations: {args.activations or STARTING_GUESS_PATH}")
+    print(f"status: {s.status}")
+    print(f"contact time: {s.contact_time_s:.4f} s")
+    if s.ok:
+        print(f"peak height: {s.peak_height_m:.3f} m")
+        print(f"takeoff angular momentum: {s.angular_momentum_kg_m2_s:.1f} kg m^2/s (forward)")
+        print(f"knee at takeoff: {s.knee_takeoff_deg:.1f} deg "
+              f"(max in first 100 ms of flight {s.knee_flight_max_deg:.1f} deg)")
+        print(f"ankle at takeoff: {s.ankle_takeoff_deg:.1f} deg "
+              f"(max in first 100 ms of flight {s.ankle_flight_max_deg:.1f} deg)")
+    if args.out:
+        path = write_json(args.out, result_json(sim, result, {
+            "activations_file": str(args.activations or STARTING_GUESS_PATH)}))
+        print(f"wrote {path}")
+    if args.plot:
+        from highjump.figures import plot_takeoff
+        print(f"wrote {plot_takeoff(sim, result, args.plot)}")
+    return 0 if s.ok else 1
+
+
+def _figure1(args) -> int:
+    from highjump.figures import draw_figure1
+
+    print(f"wrote {draw_figure1(args.out, args.athlete, args.touchdown)}")
+    return 0
+
+
+def _plot_activations(args) -> int:
+    from highjump.activation import STARTING_GUESS_PATH, load_activations
+    from highjump.plots import plot_activation_profiles
+
+    path = args.activations or STARTING_GUESS_PATH
+    out = plot_activation_profiles(load_activations(path), args.out, title=Path(path).stem)
+    print(f"wrote {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="highjump",
+        description="Simulate and optimise the contact phase of a running jump for height "
+        "(planar eight-segment torque-driven model after Wilson, Yeadon & King).")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    sim = sub.add_parser("simulate", help="simulate one takeoff from touchdown to takeoff",
+                         description="Simulate one takeoff and print peak height, contact "
+                         "time, takeoff angular momentum and knee/ankle angles.")
+    sim.add_argument("--athlete", type=Path, help="athlete TOML file (default: shipped "
+                     "synthetic elite male)")
+    sim.add_argument("--activations", type=Path, help="activation parameter TOML file "
+                     "(default: the documented starting guess)")
+    sim.add_argument("--touchdown", type=Path, default=None,
+                     help="touchdown conditions TOML (default: the paper's Table 1)")
+    sim.add_argument("--step", type=float, default=None, help="integration step in s")
+    sim.add_argument("--out", type=Path, help="write the result with time histories as JSON")
+    sim.add_argument("--plot", type=Path, help="write a PNG of the takeoff")
+    sim.set_defaults(func=_simulate)
+
+    fig = sub.add_parser("figure1", help="draw the angle definitions (the project's Figure 1)",
+                         description="Draw the model at Table 1's touchdown configuration "
+                         "with the angle definitions.")
+    fig.add_argument("--out", type=Path, default=Path("docs/figure1.png"))
+    fig.add_argument("--athlete", type=Path)
+    fig.add_argument("--touchdown", type=Path)
+    fig.set_defaults(func=_figure1)
+
+    act = sub.add_parser("plot-activations", help="plot the ten activation profiles",
+                         description="Plot an activation file's ten profiles (Figure 3 style).")
+    act.add_argument("activations", type=Path, nargs="?")
+    act.add_argument("--out", type=Path, default=Path("results/activations.png"))
+    act.set_defaults(func=_plot_activations)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "step", None) is None and args.command == "simulate":
+        from highjump.simulation import DEFAULT_STEP_S
+        args.step = DEFAULT_STEP_S
+    if getattr(args, "touchdown", None) is None and args.command in ("simulate", "figure1"):
+        from highjump.touchdown import TABLE1_PATH
+        args.touchdown = TABLE1_PATH
+    try:
+        return args.func(args)
+    except ValueError as err:  # file errors name the file and key; show them plainly
+        print(f"highjump: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

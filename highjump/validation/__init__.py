@@ -1,0 +1,1 @@
+"""Independent checks of the derived equations of motion (e.g. against MuJoCo)."""
