@@ -122,6 +122,8 @@ def generate(sym: Symbolics) -> str:
         ", ".join(lbl for lbl, _ in sym.outputs["body_outputs"]) + ".",
         "landmarks": "Landmark positions (x, y pairs): " +
         ", ".join(lbl for lbl, _ in sym.outputs["landmarks"]) + ".",
+        "joint_angles": "Joint angles in the Figure 1 convention (rad, docs/conventions.md): " +
+        ", ".join(lbl for lbl, _ in sym.outputs["joint_angles"]) + ".",
         "segment_angles": "Absolute segment angles (rad, anticlockwise from +x): " +
         ", ".join(lbl for lbl, _ in sym.outputs["segment_angles"]) + ".",
     }

@@ -265,6 +265,14 @@ def derive(variant: Variant) -> Symbolics:
         landmarks += [(f"{name}_x", x), (f"{name}_y", y)]
     outputs["landmarks"] = landmarks
     outputs["segment_angles"] = [(f"phi_{n}", plain(phis[n])) for n in SEGMENT_NAMES]
+    # Figure 1 joint angles (docs/conventions.md): generalised or prescribed, plus the trunk
+    joint_angles = []
+    for row in SEGMENTS:
+        if row.joint:
+            joint_angles.append((f"theta_{row.joint}", plain(qd.get(
+                f"theta_{row.joint}", prescribed_fn.get(row.joint)))))
+    joint_angles.append(("theta_trunk", plain(PI - phis["trunk"])))
+    outputs["joint_angles"] = joint_angles
 
     parameters = [par[k] for k in sorted(par, key=_param_sort_key)]
     return Symbolics(

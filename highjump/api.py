@@ -7,7 +7,6 @@ columns, and writes JSON.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +19,6 @@ from highjump.prescribed import interim_motion
 from highjump.simulation import DEFAULT_STEP_S, Simulator, TakeoffResult
 from highjump.torque_generators import GENERATOR_NAMES
 from highjump.touchdown import TABLE1_PATH, load_touchdown
-
-ANGLE_COLUMNS = ("ankle", "knee", "hip", "shoulder", "elbow", "free_hip", "free_knee",
-                 "trunk")
 
 
 def load_simulator(athlete_path=None, touchdown_path=TABLE1_PATH, step_s=DEFAULT_STEP_S,
@@ -42,20 +38,15 @@ def load_simulator(athlete_path=None, touchdown_path=TABLE1_PATH, step_s=DEFAULT
 
 
 def joint_angle_table(sim: Simulator, time_s: np.ndarray, state: np.ndarray) -> dict:
-    """Figure 1 angles (deg) over time: the model's q plus the prescribed joints and trunk."""
-    idx = {n: i for i, n in enumerate(eom.COORDINATES)}
-    seg = np.zeros(len(eom.SEGMENT_ANGLES))
-    table = {f"{a}_deg": np.zeros(len(time_s)) for a in ANGLE_COLUMNS}
+    """Figure 1 angles (deg) over time, from the generated joint_angles output."""
+    out = np.zeros(len(eom.JOINT_ANGLES))
+    table = np.zeros((len(time_s), len(eom.JOINT_ANGLES)))
     for k, t in enumerate(time_s):
-        q, u = state[k, :NQ], state[k, NQ:2 * NQ]
-        r = sim.model.prescribed.at(t)
-        for name in ANGLE_COLUMNS[:-1]:
-            key = f"theta_{name}"
-            value = q[idx[key]] if key in idx else r[3 * eom.PRESCRIBED_JOINTS.index(name)]
-            table[f"{name}_deg"][k] = math.degrees(value)
-        eom.segment_angles(q, u, r, sim.model.p, seg)
-        table["trunk_deg"][k] = 180.0 - math.degrees(seg[eom.SEGMENT_ANGLES.index("phi_trunk")])
-    return table
+        eom.joint_angles(state[k, :NQ], state[k, NQ:2 * NQ], sim.model.prescribed.at(t),
+                         sim.model.p, out)
+        table[k] = np.degrees(out)
+    return {f"{name[len('theta_'):]}_deg": table[:, i]
+            for i, name in enumerate(eom.JOINT_ANGLES)}
 
 
 def history_columns(sim: Simulator, result: TakeoffResult) -> dict:

@@ -5,7 +5,7 @@ Rigid 8-segment chain, every joint free, no wobbling masses: 10 DOF. Used to cro
 """
 # fmt: off
 # ruff: noqa
-# derive sources sha256: c2abd7e097f38c8314b8f26a9766325f34900244d1ec036bf21fb7ec2567c517
+# derive sources sha256: 9e106221a9865b0e2bcbfee14851a307ddd80fa0366ae7772512b69630d5a531
 #
 # Argument slots:
 #   q[ 0] x_ankle
@@ -88,7 +88,7 @@ import math
 from numba import njit
 
 VARIANT = 'rigid'
-SOURCE_SHA256 = 'c2abd7e097f38c8314b8f26a9766325f34900244d1ec036bf21fb7ec2567c517'
+SOURCE_SHA256 = '9e106221a9865b0e2bcbfee14851a307ddd80fa0366ae7772512b69630d5a531'
 COORDINATES = ('x_ankle', 'y_ankle', 'phi_foot', 'theta_ankle', 'theta_knee', 'theta_hip', 'theta_shoulder', 'theta_elbow', 'theta_free_hip', 'theta_free_knee')
 PRESCRIBED = ()
 PARAMETERS = ('g', 'mass_foot', 'mass_free_shank', 'mass_free_thigh', 'mass_lower_arm', 'mass_shank', 'mass_thigh', 'mass_trunk', 'mass_upper_arm', 'inertia_foot', 'inertia_free_shank', 'inertia_free_thigh', 'inertia_lower_arm', 'inertia_shank', 'inertia_thigh', 'inertia_trunk', 'inertia_upper_arm', 'length_free_shank', 'length_free_thigh', 'length_lower_arm', 'length_shank', 'length_thigh', 'length_trunk', 'length_upper_arm', 'com_x_foot', 'com_x_free_shank', 'com_x_free_thigh', 'com_x_lower_arm', 'com_x_shank', 'com_x_thigh', 'com_x_trunk', 'com_x_upper_arm', 'com_y_foot', 'com_y_free_shank', 'com_y_free_thigh', 'com_y_lower_arm', 'com_y_shank', 'com_y_thigh', 'com_y_trunk', 'com_y_upper_arm', 'toe_x', 'heel_x', 'sole_y')
@@ -100,6 +100,7 @@ CONTACT_KINEMATICS = ('toe_x', 'toe_y', 'toe_vx', 'toe_vy', 'heel_x', 'heel_y', 
 BODY_OUTPUTS = ('com_x', 'com_y', 'com_vx', 'com_vy', 'angular_momentum_z', 'kinetic_energy', 'potential_energy')
 LANDMARKS = ('ankle_x', 'ankle_y', 'knee_x', 'knee_y', 'hip_x', 'hip_y', 'shoulder_x', 'shoulder_y', 'elbow_x', 'elbow_y', 'wrist_x', 'wrist_y', 'free_knee_x', 'free_knee_y', 'free_ankle_x', 'free_ankle_y', 'toe_x', 'toe_y', 'heel_x', 'heel_y')
 SEGMENT_ANGLES = ('phi_foot', 'phi_shank', 'phi_thigh', 'phi_trunk', 'phi_upper_arm', 'phi_lower_arm', 'phi_free_thigh', 'phi_free_shank')
+JOINT_ANGLES = ('theta_ankle', 'theta_knee', 'theta_hip', 'theta_shoulder', 'theta_elbow', 'theta_free_hip', 'theta_free_knee', 'theta_trunk')
 
 
 @njit(cache=True, fastmath=False, error_model='numpy')
@@ -1900,4 +1901,28 @@ def segment_angles(q, u, r, p, out):
     out[5] = x59 + 2*math.pi
     out[6] = x30
     out[7] = x48 + math.pi
+
+
+@njit(cache=True, fastmath=False, error_model='numpy')
+def joint_angles(q, u, r, p, out):
+    """Joint angles in the Figure 1 convention (rad, docs/conventions.md): theta_ankle, theta_knee, theta_hip, theta_shoulder, theta_elbow, theta_free_hip, theta_free_knee, theta_trunk."""
+    phi_foot = q[2]
+    theta_ankle = q[3]
+    theta_knee = q[4]
+    theta_hip = q[5]
+    theta_shoulder = q[6]
+    theta_elbow = q[7]
+    theta_free_hip = q[8]
+    theta_free_knee = q[9]
+    x6 = phi_foot + theta_ankle
+    x14 = -theta_knee + x6
+    x23 = theta_hip + x14
+    out[0] = theta_ankle
+    out[1] = theta_knee
+    out[2] = theta_hip
+    out[3] = theta_shoulder
+    out[4] = theta_elbow
+    out[5] = theta_free_hip
+    out[6] = theta_free_knee
+    out[7] = math.pi - x23
 
