@@ -139,6 +139,16 @@ class Contact:
 
 
 @dataclass(frozen=True)
+class Landmarks:
+    """Where digitised landmarks beyond the joint centres sit (for the recording)."""
+
+    knuckle_from_wrist_m: float  # along the forearm axis (hand in line with the forearm)
+    ear_from_shoulder_m: float  # along the trunk axis, hip->shoulder extended
+    head_vertex_from_shoulder_m: float
+    source: str
+
+
+@dataclass(frozen=True)
 class Athlete:
     """A validated athlete file."""
 
@@ -156,6 +166,7 @@ class Athlete:
     cc_damping_n_m_s_rad: float
     torque_generators_source: str
     contact: Contact
+    landmarks: Landmarks
 
     @property
     def total_mass_kg(self) -> float:
@@ -246,6 +257,12 @@ _CONTACT_KEYS = (
     _num("horizontal_stiffness", "1_m", "positive"),
     _num("horizontal_damping", "s_m", "nonnegative"),
     _num("friction_coefficient", None, "positive"), _SOURCE,
+)
+
+
+_LANDMARK_KEYS = (
+    _num("knuckle_from_wrist", "m", "positive"), _num("ear_from_shoulder", "m", "positive"),
+    _num("head_vertex_from_shoulder", "m", "positive"), _SOURCE,
 )
 
 
@@ -361,7 +378,7 @@ def load_athlete(path: str | Path | None = None) -> Athlete:
     except tomllib.TOMLDecodeError as exc:
         raise AthleteFileError(f"{path}: TOML syntax error: {exc}") from exc
 
-    top = ("athlete", "segments", "wobbling", "torque_generators", "contact")
+    top = ("athlete", "segments", "wobbling", "torque_generators", "contact", "landmarks")
     for k in doc:
         if k not in top:
             raise r.fail(k, f"unknown top-level key or table; allowed: {', '.join(top)}")
@@ -423,6 +440,8 @@ def load_athlete(path: str | Path | None = None) -> Athlete:
         )
 
     contact = Contact(**r.values(r.table(doc, "contact", "contact"), "contact", _CONTACT_KEYS))
+    landmarks = Landmarks(**r.values(r.table(doc, "landmarks", "landmarks"), "landmarks",
+                                     _LANDMARK_KEYS))
 
     return Athlete(
         path=path,
@@ -439,6 +458,7 @@ def load_athlete(path: str | Path | None = None) -> Athlete:
         cc_damping_n_m_s_rad=tg_values["cc_damping_n_m_s_rad"],
         torque_generators_source=tg_values["source"],
         contact=contact,
+        landmarks=landmarks,
     )
 
 

@@ -1,0 +1,81 @@
+"""Atomic JSON checkpoints and the check that a checkpoint belongs to the current problem."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+FORMAT = "highjump.optimise.anneal"
+VERSION = 1
+
+
+class CheckpointMismatch(ValueError):
+    """The checkpoint was written for a different problem or different settings."""
+
+
+def write_checkpoint(path: str | os.PathLike, fingerprint: dict, state: dict) -> None:
+    """Write ``{fingerprint, state}`` to ``path`` atomically (temp file, fsync, ``os.replace``).
+
+    Python's ``json`` writes floats with ``repr``, so they read back bit for bit (infinities
+    are written as ``Infinity``).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "format": FORMAT,
+        "version": VERSION,
+        "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "fingerprint": fingerprint,
+        "state": state,
+    }
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(payload, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def read_checkpoint(path: str | os.PathLike, fingerprint: dict) -> dict:
+    """The saved state, after checking that its fingerprint equals ``fingerprint``."""
+    path = Path(path)
+    try:
+        payload = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"checkpoint {path} does not exist") from None
+    except json.JSONDecodeError as exc:
+        raise CheckpointMismatch(f"checkpoint {path} is not valid JSON: {exc}") from None
+    if payload.get("format") != FORMAT or payload.get("version") != VERSION:
+        raise CheckpointMismatch(
+            f"{path} is not a {FORMAT} v{VERSION} checkpoint "
+            f"(format={payload.get('format')!r}, version={payload.get('version')!r})"
+        )
+    saved = payload["fingerprint"]
+    # Compare through a JSON round trip so tuples/lists and numpy scalars compare alike.
+    current = json.loads(json.dumps(fingerprint))
+    diffs = [k for k in sorted(set(saved) | set(current)) if saved.get(k) != current.get(k)]
+    if diffs:
+        details = "; ".join(
+            f"{k}: checkpoint {_short(saved.get(k))} != now {_short(current.get(k))}"
+            for k in diffs
+        )
+        raise CheckpointMismatch(
+            f"checkpoint {path} belongs to a different problem or settings, refusing to "
+            f"resume ({details})"
+        )
+    return payload["state"]
+
+
+def _short(v, limit: int = 60) -> str:
+    s = repr(v)
+    return s if len(s) <= limit else s[: limit - 3] + "..."
