@@ -1,8 +1,11 @@
 """Right-hand side of the full takeoff model: generated equations plus the force laws.
 
-State y = [q (14), u (14), theta_cc (10)]; coordinates as in highjump.generated.full
-(COORDINATES). Per evaluation: prescribed elbow and free knee from their splines,
-activations, torque generators, contact and wobbling forces, then M udot = F by Cholesky.
+State y = [q (14), u (14), theta_cc (10), activation (10)]; coordinates as in
+highjump.generated.full (COORDINATES). The activation states are integrated only when
+excitation-to-activation dynamics are on (highjump.effects); otherwise the Figure 2 profile
+is the activation and those states stay constant. Per evaluation: prescribed elbow and free
+knee from their splines, activations, torque generators (plus passive limit torques when on),
+contact and wobbling forces, then M udot = F by Cholesky.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from highjump import forces, prescribed
+from highjump import effects, forces, prescribed
 from highjump.activation import activation_levels
 from highjump.generated import full as eom
 from highjump.linalg import cholesky_solve
@@ -18,7 +21,9 @@ from highjump.torque_generators import generator_torques, joint_torques
 
 NQ = len(eom.COORDINATES)
 N_GEN = 10
-N_STATE = 2 * NQ + N_GEN
+CC = slice(2 * NQ, 2 * NQ + N_GEN)
+ACT = slice(2 * NQ + N_GEN, 2 * NQ + 2 * N_GEN)
+N_STATE = 2 * NQ + 2 * N_GEN
 N_INPUTS = len(eom.INPUTS)
 N_PRESCRIBED = len(eom.PRESCRIBED)
 # where the torque-driven joint angles sit in q (ankle, knee, hip, shoulder, free hip)
@@ -59,21 +64,35 @@ class Workspace:
 def rhs(t, y, dy, model, controls, work):
     """dy = f(t, y). Returns False when the mass matrix is not positive definite.
 
-    model = (p, gen, cc_damping, contact, wobble, pp_breaks, pp_coefs, pp_n, anchors)
+    model = (p, gen, cc_damping, contact, wobble, pp_breaks, pp_coefs, pp_n, anchors,
+             options, passive, act_taus): see ModelArrays.packed
     controls = activation parameters (55); work = Workspace.arrays().
     """
-    p, gen, cc_damping, contact, wobble, pp_breaks, pp_coefs, pp_n, anchors = model
+    p, gen, cc_damping, contact, wobble, pp_breaks, pp_coefs, pp_n, anchors = model[:9]
+    options, passive, act_taus = model[9], model[10], model[11]
     M, F, r, inputs, kin, act, torque, theta_j, aux = work
     q = y[:NQ]
     u = y[NQ:2 * NQ]
-    theta_cc = y[2 * NQ:]
+    theta_cc = y[2 * NQ:2 * NQ + N_GEN]
 
     prescribed.evaluate_all(pp_breaks, pp_coefs, pp_n, t, r)
     activation_levels(t, controls, act)
+    a0 = 2 * NQ + N_GEN
+    if options[effects.OPT_ACTIVATION_DYNAMICS] > 0.0:
+        for g in range(N_GEN):
+            dy[a0 + g] = effects.activation_rate(act[g], y[a0 + g], act_taus)
+            act[g] = y[a0 + g]
+    else:
+        for g in range(N_GEN):
+            dy[a0 + g] = 0.0
     for j in range(5):
         theta_j[j] = q[JOINT_Q[j]]
-    generator_torques(t, act, theta_j, theta_cc, gen, cc_damping, torque, dy[2 * NQ:])
+    generator_torques(t, act, theta_j, theta_cc, gen, cc_damping, torque,
+                      dy[2 * NQ:2 * NQ + N_GEN])
     joint_torques(torque, inputs[:5])
+    if options[effects.OPT_PASSIVE] > 0.0:
+        for j in range(5):
+            inputs[j] += effects.passive_torque(theta_j[j], passive[j])
 
     eom.contact_kinematics(q, u, r, p, kin)
     forces.contact_forces(kin, anchors, contact, inputs[CONTACT_INPUT:CONTACT_INPUT + 4])

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from highjump import forces
+from highjump.effects import Effects
 from highjump.prescribed import PrescribedMotion
 
 GRAVITY_M_S2 = 9.81
@@ -73,17 +74,16 @@ class ModelArrays:
     wobble: np.ndarray
     prescribed: PrescribedMotion
     gravity: float = GRAVITY_M_S2
+    effects: Effects = field(default_factory=Effects)
     anchors: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
 
     def packed(self) -> tuple:
+        """The tuple highjump.dynamics.rhs takes (rebuilt on each call: cheap)."""
         pm = self.prescribed
+        fx = self.effects
         return (self.p, self.gen, self.cc_damping, self.contact, self.wobble, pm.breaks,
-                pm.coefs, pm.n_pieces, self.anchors)
-
-    def with_contact(self, contact: np.ndarray) -> ModelArrays:
-        return ModelArrays(self.p, self.gen, self.cc_damping,
-                           np.asarray(contact, dtype=np.float64), self.wobble,
-                           self.prescribed, self.gravity)
+                pm.coefs, pm.n_pieces, self.anchors, fx.options(), fx.passive_array(),
+                fx.activation_array())
 
 
 def build_model(athlete, prescribed: PrescribedMotion, eom) -> ModelArrays:

@@ -21,7 +21,7 @@ from highjump.integrator import Stages, rk4_step
 from highjump.model import ModelArrays
 from highjump.touchdown import initial_state
 
-DEFAULT_STEP_S = 0.0004
+DEFAULT_STEP_S = 0.0005
 DEFAULT_MAX_TIME_S = 0.5
 DEFAULT_MAX_DEPTH_M = 0.06
 FLIGHT_WINDOW_S = 0.1

@@ -34,15 +34,21 @@ def load_touchdown(path: str | Path = TABLE1_PATH) -> dict:
         data = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as err:
         raise TouchdownFileError(f"{path}: cannot read touchdown file: {err}") from err
+    return touchdown_from_tables(data, str(path))
+
+
+def touchdown_from_tables(data: dict, where: str) -> dict:
+    """The same from already-parsed tables (`[touchdown]`, optional `[interim_prescribed]`),
+    keys with units as in the shipped Table 1 file (degrees, deg/s, m/s)."""
 
     def number(table: str, key: str, unit: str) -> float:
         tab = data.get(table)
         if not isinstance(tab, dict) or key not in tab:
-            raise TouchdownFileError(f"{path}: missing key '{table}.{key}' (a number, {unit})")
+            raise TouchdownFileError(f"{where}: missing key '{table}.{key}' (a number, {unit})")
         value = tab[key]
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise TouchdownFileError(
-                f"{path}: '{table}.{key}' = {value!r}: expected a number in {unit}")
+                f"{where}: '{table}.{key}' = {value!r}: expected a number in {unit}")
         return float(value)
 
     td = {"source": data.get("touchdown", {}).get("source", "")}
@@ -76,7 +82,7 @@ def configuration(td: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def initial_state(model, td: dict, controls: np.ndarray) -> np.ndarray:
-    """Full state [q, u, theta_cc] at touchdown for the packed `model` (ModelArrays)."""
+    """Full state [q, u, theta_cc, activation] at touchdown for the packed `model` (ModelArrays)."""
     q, u = configuration(td)
     r = model.prescribed.at(0.0)
     kin = np.zeros(8)
@@ -97,4 +103,5 @@ def initial_state(model, td: dict, controls: np.ndarray) -> np.ndarray:
     theta_cc = np.zeros(10)
     initial_cc_angles(act, q[joint_idx].copy(), u[joint_idx].copy(), model.gen,
                       model.cc_damping, theta_cc)
-    return np.concatenate([q, u, theta_cc])
+    # activation states start at the excitation (used only with activation dynamics)
+    return np.concatenate([q, u, theta_cc, act])

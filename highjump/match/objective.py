@@ -1,0 +1,123 @@
+"""The matching problem: a recorded trial, the model driven from its touchdown, and the score.
+
+Varied, as the paper: the 55 activation parameters and three foot-ground stiffness factors
+(heel vertical, toe vertical, horizontal) within +-50 % of the athlete file's estimates.
+The objective (maximised) is minus the difference score minus the penalties, in %.
+The object pickles without its simulator, so each pool worker builds its own once.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from highjump import activation
+from highjump.athlete import load_athlete
+from highjump.generated import full as eom
+from highjump.match.score import SCORED_JOINTS, Target, difference, penalties
+from highjump.model import build_model
+from highjump.simulation import DEFAULT_STEP_S, Simulator
+from highjump.touchdown import touchdown_from_tables
+
+STIFFNESS_NAMES = ("heel_vertical_stiffness_factor", "toe_vertical_stiffness_factor",
+                   "horizontal_stiffness_factor")
+STIFFNESS_SLOTS = (0, 1, 3)  # in highjump.forces.CONTACT_PARAMETERS
+PARAMETER_NAMES = activation.ACTIVATION_PARAMETER_NAMES + STIFFNESS_NAMES
+LOWER = np.concatenate([activation.LOWER_BOUNDS, np.full(3, 0.5)])
+UPPER = np.concatenate([activation.UPPER_BOUNDS, np.full(3, 1.5)])
+_Q = {name: i for i, name in enumerate(eom.COORDINATES)}
+FAILED_SCORE = -1000.0
+
+
+def read_recording(path):
+    from highjump.recording import read_c3d, read_csv
+
+    path = Path(path)
+    return read_c3d(path) if path.suffix.lower() == ".c3d" else read_csv(path)
+
+
+def target_from(processed) -> Target:
+    td, to = processed.touchdown_frame, processed.takeoff_frame
+    kin = processed.frames
+    t = processed.time_s[td:to + 1] - processed.touchdown_time_s
+    deg = {j: np.degrees(kin.joint_angle_rad[j][td:to + 1]) for j in (*SCORED_JOINTS, "trunk")}
+    tov = processed.takeoff_values()
+    return Target(time_s=t, trunk_deg=deg.pop("trunk"), joints_deg=deg,
+                  contact_time_s=processed.contact_time_s,
+                  takeoff_velocity_m_s=(tov["com_vx_m_s"], tov["com_vy_m_s"]),
+                  angular_momentum_kg_m2_s=tov["angular_momentum_kg_m2_s"],
+                  peak_height_m=processed.peak_height_m)
+
+
+def simulated_angles_deg(state: np.ndarray) -> dict:
+    """Figure 1 angles of the torque-driven joints and the trunk from state histories."""
+    q = state[:, :len(eom.COORDINATES)]
+    out = {j: np.degrees(q[:, _Q[f"theta_{j}"]]) for j in SCORED_JOINTS}
+    phi_trunk = (q[:, _Q["phi_foot"]] + q[:, _Q["theta_ankle"]] - q[:, _Q["theta_knee"]]
+                 + q[:, _Q["theta_hip"]])
+    out["trunk"] = 180.0 - np.degrees(phi_trunk)
+    return out
+
+
+class MatchObjective:
+    def __init__(self, recording_path, athlete_path=None, step_s: float = DEFAULT_STEP_S):
+        self.recording_path = str(recording_path)
+        self.athlete_path = None if athlete_path is None else str(athlete_path)
+        self.step_s = step_s
+        self._built = None
+
+    def __getstate__(self):
+        return {**self.__dict__, "_built": None}
+
+    def build(self):
+        if self._built is None:
+            from highjump.recording.processing import process
+
+            athlete = load_athlete(self.athlete_path)
+            processed = process(read_recording(self.recording_path), athlete)
+            td = touchdown_from_tables({"touchdown": processed.touchdown_conditions()},
+                                       self.recording_path)
+            td["source"] = f"touchdown frame of {self.recording_path}"
+            sim = Simulator(build_model(athlete, processed.prescribed_motion(), eom), td,
+                            step_s=self.step_s)
+            sim.athlete = athlete
+            self._built = (sim, processed, target_from(processed),
+                           sim.model.contact.copy())
+        return self._built
+
+    @property
+    def simulator(self) -> Simulator:
+        return self.build()[0]
+
+    @property
+    def target(self) -> Target:
+        return self.build()[2]
+
+    def evaluate(self, x, keep_histories: bool = False) -> dict:
+        sim, _, target, base_contact = self.build()
+        x = np.asarray(x, dtype=np.float64)
+        contact = base_contact.copy()
+        for slot, factor in zip(STIFFNESS_SLOTS, x[55:], strict=True):
+            contact[slot] *= factor
+        sim.model.contact[:] = contact
+        result = sim.run(x[:55], keep_histories=True)
+        if not result.ok:
+            return {"result": result, "objective": FAILED_SCORE, "difference": None,
+                    "penalties": None}
+        hist = result.histories
+        angles = simulated_angles_deg(hist["state"])
+        diff = difference(target, hist["time_s"], angles["trunk"],
+                          {j: angles[j] for j in SCORED_JOINTS}, result.contact_time_s,
+                          result.takeoff_com_velocity_m_s, result.angular_momentum_kg_m2_s)
+        pen = penalties(target, result.peak_height_m,
+                        {"knee": angles["knee"], "ankle": angles["ankle"]})
+        value = -(diff.score_pct + sum(pen.values()))
+        if not keep_histories:
+            result.histories = {}
+        return {"result": result, "objective": value if math.isfinite(value) else FAILED_SCORE,
+                "difference": diff, "penalties": pen}
+
+    def __call__(self, x) -> float:
+        return self.evaluate(x)["objective"]

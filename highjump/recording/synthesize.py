@@ -1,0 +1,160 @@
+"""`make recording`: the SYNTHETIC recorded performances, from the reference model.
+
+The reference model is this project's model with effects the paper's model lacks (passive
+joint limits, activation dynamics) and a track whose foot-ground stiffnesses differ from the
+athlete file's laboratory estimates, all read from data/recordings/provenance.toml, which no
+matching or diagnosis code reads. For each trial its activations are tuned (CMA-ES, fixed
+seed) so that the jump reaches the trial's targets; the landmarks are then sampled at the
+video rate, a few frames are added either side of contact, and digitising noise is added.
+Every file written says it is synthetic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from highjump.activation import (
+    LOWER_BOUNDS,
+    STARTING_GUESS_PATH,
+    UPPER_BOUNDS,
+    load_activations,
+    save_activations,
+)
+from highjump.api import load_simulator
+from highjump.dynamics import NQ
+from highjump.effects import Effects
+from highjump.landmarks import LANDMARK_NAMES, landmark_positions
+from highjump.optimise import cmaes
+from highjump.recording.trial import Recording
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "recordings"
+PROVENANCE = DATA / "provenance.toml"
+
+
+def reference_simulator(provenance: dict, touchdown_path: Path):
+    """The higher-fidelity reference model for one trial's touchdown conditions."""
+    rec = provenance["recording"]
+    sim = load_simulator(touchdown_path=touchdown_path, step_s=rec["step_s"])
+    sim.model.effects = Effects.from_dict(provenance["effects"], f"{PROVENANCE} [effects]")
+    track = provenance["track"]
+    sim.model.contact[0] *= track["heel_vertical_stiffness_factor"]
+    sim.model.contact[1] *= track["toe_vertical_stiffness_factor"]
+    sim.model.contact[3] *= track["horizontal_stiffness_factor"]
+    return sim
+
+
+def tuning_score(result, trial: dict) -> float:
+    """Negative weighted miss of the trial's targets (0 = all met)."""
+    if not result.ok:
+        return -100.0
+    miss_h = (result.peak_height_m - trial["target_peak_height_m"]) / 0.01  # per cm
+    target_am = trial["target_angular_momentum_kg_m2_s"]
+    miss_am = (result.angular_momentum_kg_m2_s - target_am) / (0.02 * abs(target_am))
+    miss_t = (result.contact_time_s - trial["target_contact_time_s"]) / 0.005
+    # the reference athlete does not hyperextend: keep the knee below 180 deg at takeoff
+    knee = max(0.0, result.knee_takeoff_deg - 178.0)
+    return -(miss_h**2 + miss_am**2 + miss_t**2 + knee**2)
+
+
+def tune_activations(sim, trial: dict, start: np.ndarray, evaluations: int) -> np.ndarray:
+    def objective(x):
+        return tuning_score(sim.run(x, keep_histories=False), trial)
+
+    res = cmaes(objective, start, LOWER_BOUNDS, UPPER_BOUNDS, sigma0=0.15,
+                seed=int(trial["tuning_seed"]), maxevl=evaluations, progress=True)
+    # CMA-ES samples around its start without evaluating it: keep the start if it was better
+    return res.x if res.f >= objective(start) else start
+
+
+def sample_landmarks(sim, result, rate_hz: float, before: int, after: int):
+    """Landmarks at video frames from `before` frames ahead of touchdown to `after` past the
+    first frame after toe-off. Outside contact the state is carried on in flight: joint
+    coordinates at constant rate, the whole body falling freely."""
+    hist = result.histories
+    t_hist, states = hist["time_s"], hist["state"]
+    dt_frame = 1.0 / rate_hz
+    takeoff_frame_from_td = int(math.ceil(result.contact_time_s / dt_frame - 1e-9))
+    frames = np.arange(-before, takeoff_frame_from_td + after + 1)
+    times = frames * dt_frame
+    g = sim.model.gravity
+    xy = np.zeros((len(frames), len(LANDMARK_NAMES), 2))
+    for k, t in enumerate(times):
+        if t < 0.0:
+            y0, tau = states[0], t
+        elif t > t_hist[-1]:
+            y0, tau = states[-1], t - t_hist[-1]
+        else:
+            i = int(round(t / sim.step_s))
+            assert abs(t_hist[i] - t) < 1e-9, "video frames must fall on integration steps"
+            y0, tau = states[i], 0.0
+        q = y0[:NQ] + y0[NQ:2 * NQ] * tau
+        if tau > 0.0:
+            q[1] -= 0.5 * g * tau**2
+        xy[k] = landmark_positions(sim.athlete, q, y0[NQ:2 * NQ], sim.model.prescribed.at(t),
+                                   sim.model.p)
+    return times, xy, before, before + takeoff_frame_from_td
+
+
+def make_trial(name: str, provenance: dict, activations: np.ndarray, rng) -> Recording:
+    rec = provenance["recording"]
+    trial = provenance["trials"][name]
+    sim = reference_simulator(provenance, (DATA / trial["touchdown"]).resolve())
+    result = sim.run(activations)
+    if not result.ok:
+        raise RuntimeError(f"reference simulation of trial {name} failed: {result.status}")
+    times, xy, td, to = sample_landmarks(sim, result, rec["rate_hz"],
+                                         rec["frames_before_touchdown"],
+                                         rec["frames_after_takeoff"])
+    sigma = rec["digitising_noise_sigma_m"]
+    noisy = xy + rng.normal(0.0, sigma, xy.shape)
+    return Recording(
+        name=name, landmark_names=LANDMARK_NAMES, time_s=times - times[0], xy_m=noisy,
+        rate_hz=rec["rate_hz"], touchdown_frame=td, takeoff_frame=to, synthetic=True,
+        digitising_noise_sigma_m=sigma,
+        description=f"{rec['description']}; trial '{name}'",
+        metadata={"generator": "highjump.recording.synthesize"},
+    )
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m highjump.recording.synthesize",
+        description="Regenerate the SYNTHETIC recordings (CSV and C3D) from the reference "
+        "model, with a fixed seed.")
+    parser.add_argument("--out", type=Path, default=DATA, help="output folder")
+    parser.add_argument("--retune", action="store_true",
+                        help="re-tune each trial's reference activations (CMA-ES)")
+    parser.add_argument("--evaluations", type=int, default=4000,
+                        help="CMA-ES evaluations per trial when tuning")
+    args = parser.parse_args(argv)
+    from highjump.recording.c3d_format import write_c3d
+    from highjump.recording.csv_format import write_csv
+
+    provenance = tomllib.loads(PROVENANCE.read_text())
+    rng = np.random.default_rng(provenance["recording"]["seed"])
+    start = load_activations(STARTING_GUESS_PATH)
+    for name, trial in provenance["trials"].items():
+        act_path = DATA / f"reference_activations_{name}.toml"
+        if args.retune or not act_path.exists():
+            sim = reference_simulator(provenance, (DATA / trial["touchdown"]).resolve())
+            x = tune_activations(sim, trial, start, args.evaluations)
+            save_activations(act_path, x, note=f"reference activations of synthetic trial "
+                             f"'{name}' (withheld truth)",
+                             source="highjump.recording.synthesize: CMA-ES tuned to the "
+                             "trial's targets in provenance.toml")
+            start = x
+        recording = make_trial(name, provenance, load_activations(act_path), rng)
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_csv(recording, args.out / f"trial_{name}.csv")
+        write_c3d(recording, args.out / f"trial_{name}.c3d")
+        print(f"trial {name}: {len(recording.time_s)} frames, touchdown frame "
+              f"{recording.touchdown_frame}, takeoff frame {recording.takeoff_frame}")
+
+
+if __name__ == "__main__":
+    main()
