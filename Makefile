@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup derive simulate test lint bench convergence figures clean
+.PHONY: setup derive simulate recording match test lint bench convergence figures clean
 
 setup: $(STAMP)
 
@@ -19,6 +19,12 @@ derive: $(STAMP)
 
 simulate: $(STAMP)
 	$(VENV)/bin/highjump simulate --out results/simulate/takeoff.json --plot results/simulate/takeoff.png
+
+recording: $(STAMP)
+	$(VENV)/bin/highjump recording
+
+match: $(STAMP)
+	$(VENV)/bin/highjump match --budget $(or $(BUDGET),quick)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check highjump derive tests bench

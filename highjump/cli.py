@@ -54,6 +54,38 @@ def _plot_activations(args) -> int:
     return 0
 
 
+def _match(args) -> int:
+    from highjump.match.run import run_match
+
+    summary = run_match(args.recording, out_dir=args.out, budget=args.budget, seed=args.seed,
+                        workers=args.workers, resume=args.resume, start=args.start,
+                        progress=not args.no_progress)
+    label = " (SYNTHETIC recording)" if summary["synthetic_recording"] else ""
+    print(f"recording: {summary['recording']}{label}")
+    if summary["score_pct"] is None:
+        print(f"matching simulation failed: {summary['status']}")
+        return 1
+    c = summary["components"]
+    print(f"difference score: {summary['score_pct']:.2f} % (paper 7.8 %): trunk "
+          f"{c['trunk_orientation_deg']:.1f} deg, joints {c['joint_angles_deg']:.1f} deg, "
+          f"contact time {c['contact_time_pct']:.1f} %, linear momentum "
+          f"{c['linear_momentum_pct']:.1f} %, angular momentum {c['angular_momentum_pct']:.1f} %")
+    print(f"peak height: {summary['peak_height_m']:.3f} m (recorded "
+          f"{summary['recorded_peak_height_m']:.3f} m)")
+    print("stiffness factors: " + ", ".join(f"{k} {v:.2f}"
+                                            for k, v in summary["stiffness_factors"].items()))
+    print(f"{summary['evaluations']} simulations in {summary['minutes']:.1f} min; "
+          f"wrote {args.out}/")
+    return 0
+
+
+def _recording(args) -> int:
+    from highjump.recording.synthesize import main as synthesize
+
+    synthesize(["--out", str(args.out)] + (["--retune"] if args.retune else []))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="highjump",
@@ -82,6 +114,33 @@ def build_parser() -> argparse.ArgumentParser:
     fig.add_argument("--athlete", type=Path)
     fig.add_argument("--touchdown", type=Path)
     fig.set_defaults(func=_figure1)
+
+    from highjump.match.run import DEFAULT_RECORDING
+    from highjump.recording.synthesize import DATA as RECORDING_DIR
+
+    mat = sub.add_parser("match", help="match a simulation to a recorded trial (annealing)",
+                         description="Vary the 55 activation parameters and three foot-ground "
+                         "stiffness factors by simulated annealing to minimise the paper's "
+                         "difference score plus penalties; writes parameters, summary.json, "
+                         "histories.csv and comparison.png.")
+    mat.add_argument("--recording", type=Path, default=DEFAULT_RECORDING,
+                     help="recorded trial, CSV or C3D (default: the SYNTHETIC main trial)")
+    mat.add_argument("--budget", choices=("quick", "standard", "paper"), default="quick")
+    mat.add_argument("--seed", type=int, default=0)
+    mat.add_argument("--workers", type=int, default=2)
+    mat.add_argument("--start", type=Path, help="activation file to start from")
+    mat.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    mat.add_argument("--out", type=Path, default=Path("results/match"))
+    mat.add_argument("--no-progress", action="store_true")
+    mat.set_defaults(func=_match)
+
+    rec = sub.add_parser("recording", help="regenerate the SYNTHETIC recorded trials",
+                         description="Make the synthetic recordings (CSV and C3D) from the "
+                         "reference model, with a fixed seed.")
+    rec.add_argument("--out", type=Path, default=RECORDING_DIR)
+    rec.add_argument("--retune", action="store_true",
+                     help="re-tune the reference activations (CMA-ES, fixed seeds)")
+    rec.set_defaults(func=_recording)
 
     act = sub.add_parser("plot-activations", help="plot the ten activation profiles",
                          description="Plot an activation file's ten profiles (Figure 3 style).")

@@ -74,12 +74,13 @@ class MatchObjective:
     def build(self):
         if self._built is None:
             from highjump.recording.processing import process
+            from highjump.recording.touchdown_estimate import flight_touchdown_conditions
 
             athlete = load_athlete(self.athlete_path)
             processed = process(read_recording(self.recording_path), athlete)
-            td = touchdown_from_tables({"touchdown": processed.touchdown_conditions()},
-                                       self.recording_path)
-            td["source"] = f"touchdown frame of {self.recording_path}"
+            td = touchdown_from_tables(
+                {"touchdown": flight_touchdown_conditions(processed)}, self.recording_path)
+            td["source"] = f"flight frames up to touchdown of {self.recording_path}"
             sim = Simulator(build_model(athlete, processed.prescribed_motion(), eom), td,
                             step_s=self.step_s)
             sim.athlete = athlete

@@ -28,6 +28,7 @@ from highjump.activation import (
 from highjump.api import load_simulator
 from highjump.dynamics import NQ
 from highjump.effects import Effects
+from highjump.generated import full as eom
 from highjump.landmarks import LANDMARK_NAMES, landmark_positions
 from highjump.optimise import cmaes
 from highjump.recording.trial import Recording
@@ -71,32 +72,63 @@ def tune_activations(sim, trial: dict, start: np.ndarray, evaluations: int) -> n
     return res.x if res.f >= objective(start) else start
 
 
-def sample_landmarks(sim, result, rate_hz: float, before: int, after: int):
-    """Landmarks at video frames from `before` frames ahead of touchdown to `after` past the
-    first frame after toe-off. Outside contact the state is carried on in flight: joint
-    coordinates at constant rate, the whole body falling freely."""
-    hist = result.histories
-    t_hist, states = hist["time_s"], hist["state"]
+def flight_after_takeoff(sim, result, controls, duration_s: float):
+    """Integrate the model on in flight from its takeoff state (states every step)."""
+    from highjump.integrator import rk4_step
+
+    y = result.histories["state"][-1].copy()
+    t0 = result.histories["time_s"][-1]
+    n = int(round(duration_s / sim.step_s))
+    states = np.zeros((n + 1, len(y)))
+    states[0] = y
+    aux = np.zeros(sim.hist_aux.shape[1])
+    packed, work, stages = sim.model.packed(), sim.work.arrays(), sim.stages.arrays()
+    for k in range(n):
+        rk4_step(t0 + k * sim.step_s, y, sim.step_s, packed, controls, work, stages, aux)
+        states[k + 1] = y
+    return t0 + np.arange(n + 1) * sim.step_s, states
+
+
+def _ballistic_before_touchdown(sim, y0, tau):
+    """Flight before touchdown: joint coordinates (prescribed ones included) at their
+    touchdown rates, the body placed so that its mass centre is on the free-fall parabola
+    through the touchdown state."""
+    g = sim.model.gravity
+    q = y0[:NQ] + y0[NQ:2 * NQ] * tau
+    u = y0[NQ:2 * NQ].copy()
+    r = sim.model.prescribed.at(0.0)  # prescribed joints too: angle, rate, acceleration
+    r[0::3] += r[1::3] * tau
+    r[2::3] = 0.0
+    now, start = np.zeros(len(eom.BODY_OUTPUTS)), np.zeros(len(eom.BODY_OUTPUTS))
+    eom.body_outputs(y0[:NQ], u, sim.model.prescribed.at(0.0), sim.model.p, start)
+    eom.body_outputs(q, u, r, sim.model.p, now)
+    q[0] += start[0] + start[2] * tau - now[0]
+    q[1] += start[1] + start[3] * tau - 0.5 * g * tau**2 - now[1]
+    return q, u, r
+
+
+def sample_landmarks(sim, result, controls, rate_hz: float, before: int, after: int):
+    """Landmarks at video frames from `before` frames ahead of touchdown to `after` frames
+    past the first frame after toe-off: contact from the simulation, the flight after it by
+    integrating on, the flight before it on the free-fall parabola (see above)."""
     dt_frame = 1.0 / rate_hz
     takeoff_frame_from_td = int(math.ceil(result.contact_time_s / dt_frame - 1e-9))
     frames = np.arange(-before, takeoff_frame_from_td + after + 1)
     times = frames * dt_frame
-    g = sim.model.gravity
+    t_fly, fly = flight_after_takeoff(sim, result, controls,
+                                      times[-1] - result.contact_time_s + sim.step_s)
+    t_all = np.concatenate([result.histories["time_s"], t_fly[1:]])
+    s_all = np.concatenate([result.histories["state"], fly[1:]])
+    y0 = result.histories["state"][0]
     xy = np.zeros((len(frames), len(LANDMARK_NAMES), 2))
     for k, t in enumerate(times):
         if t < 0.0:
-            y0, tau = states[0], t
-        elif t > t_hist[-1]:
-            y0, tau = states[-1], t - t_hist[-1]
+            q, u, r = _ballistic_before_touchdown(sim, y0, t)
         else:
             i = int(round(t / sim.step_s))
-            assert abs(t_hist[i] - t) < 1e-9, "video frames must fall on integration steps"
-            y0, tau = states[i], 0.0
-        q = y0[:NQ] + y0[NQ:2 * NQ] * tau
-        if tau > 0.0:
-            q[1] -= 0.5 * g * tau**2
-        xy[k] = landmark_positions(sim.athlete, q, y0[NQ:2 * NQ], sim.model.prescribed.at(t),
-                                   sim.model.p)
+            assert abs(t_all[i] - t) < 1e-9, "video frames must fall on integration steps"
+            q, u, r = s_all[i, :NQ], s_all[i, NQ:2 * NQ], sim.model.prescribed.at(t)
+        xy[k] = landmark_positions(sim.athlete, q, u, r, sim.model.p)
     return times, xy, before, before + takeoff_frame_from_td
 
 
@@ -107,7 +139,7 @@ def make_trial(name: str, provenance: dict, activations: np.ndarray, rng) -> Rec
     result = sim.run(activations)
     if not result.ok:
         raise RuntimeError(f"reference simulation of trial {name} failed: {result.status}")
-    times, xy, td, to = sample_landmarks(sim, result, rec["rate_hz"],
+    times, xy, td, to = sample_landmarks(sim, result, activations, rec["rate_hz"],
                                          rec["frames_before_touchdown"],
                                          rec["frames_after_takeoff"])
     sigma = rec["digitising_noise_sigma_m"]

@@ -1,0 +1,136 @@
+"""`make match`: anneal a simulation to a recorded trial and write results/match/."""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from highjump.activation import STARTING_GUESS_PATH, load_activations, save_activations
+from highjump.match.objective import (
+    LOWER,
+    PARAMETER_NAMES,
+    STIFFNESS_NAMES,
+    UPPER,
+    MatchObjective,
+    simulated_angles_deg,
+)
+from highjump.match.score import COMPONENTS, SCORED_JOINTS
+from highjump.optimise import BUDGETS, PoolEvaluator, SerialEvaluator, anneal
+
+DEFAULT_RECORDING = (Path(__file__).resolve().parent.parent / "data" / "recordings"
+                     / "trial_main.csv")
+# Initial temperature in objective units (% of score): a 1 % worse trial is first accepted
+# with probability exp(-1/T0) = 0.6.
+T0 = 2.0
+
+
+def start_point(activations_path=None) -> np.ndarray:
+    acts = load_activations(activations_path or STARTING_GUESS_PATH)
+    return np.concatenate([acts, np.ones(len(STIFFNESS_NAMES))])
+
+
+def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quick", seed=0,
+              workers=2, resume=False, start=None, progress=True, athlete=None) -> dict:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    objective = MatchObjective(recording, athlete)
+    x0 = start_point(start)
+    settings = BUDGETS[budget].settings(len(x0), T0)
+    evaluator = PoolEvaluator(objective, workers=workers) if workers > 1 else \
+        SerialEvaluator(objective)
+    checkpoint = out / "checkpoint.json"
+    began = time.perf_counter()
+    try:
+        result = anneal(evaluator, x0, LOWER, UPPER, settings, seed=seed,
+                        checkpoint=checkpoint, resume=checkpoint if resume else None,
+                        progress=progress, tag=f"match:{Path(recording).name}")
+    finally:
+        close = getattr(evaluator, "close", None)
+        if close:
+            close()
+    elapsed = time.perf_counter() - began
+    return write_outputs(objective, result.x, out, {
+        "budget": budget, "seed": seed, "evaluations": result.nfev,
+        "wasted_speculative_evaluations": result.n_wasted, "termination": result.termination,
+        "minutes": elapsed / 60.0, "workers": workers})
+
+
+def write_outputs(objective: MatchObjective, x: np.ndarray, out: Path, run_info: dict) -> dict:
+    ev = objective.evaluate(x, keep_histories=True)
+    res, diff, pen = ev["result"], ev["difference"], ev["penalties"]
+    sim, processed, target, _ = objective.build()
+    save_activations(out / "activations.toml", x[:55],
+                     note="matching simulation (highjump.match)",
+                     source=f"simulated annealing to {objective.recording_path}")
+    summary = {
+        "recording": objective.recording_path,
+        "synthetic_recording": bool(processed.synthetic),
+        "score_pct": None if diff is None else diff.score_pct,
+        "components": None if diff is None else {k: getattr(diff, k) for k in COMPONENTS},
+        "penalties_pct": pen,
+        "paper": {"score_pct": 7.8, "components": dict(zip(COMPONENTS,
+                                                          (8.5, 13.8, 1.3, 6.2, 0.4),
+                                                          strict=True)),
+                  "peak_height_m": 1.99, "recorded_peak_height_m": 2.01},
+        "peak_height_m": res.peak_height_m,
+        "recorded_peak_height_m": target.peak_height_m,
+        "contact_time_s": res.contact_time_s,
+        "recorded_contact_time_s": target.contact_time_s,
+        "angular_momentum_kg_m2_s": res.angular_momentum_kg_m2_s,
+        "recorded_angular_momentum_kg_m2_s": target.angular_momentum_kg_m2_s,
+        "stiffness_factors": dict(zip(STIFFNESS_NAMES, map(float, x[55:]), strict=True)),
+        "parameters": dict(zip(PARAMETER_NAMES, map(float, x), strict=True)),
+        "status": res.status,
+        **run_info,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if res.ok:
+        _write_histories(out / "histories.csv", res, target)
+        _plot(out / "comparison.png", res, target, summary)
+    return summary
+
+
+def _write_histories(path: Path, res, target) -> None:
+    hist = res.histories
+    sim = simulated_angles_deg(hist["state"])
+    names = ("trunk", *SCORED_JOINTS)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time_s"] + [f"simulated_{n}_deg" for n in names]
+                   + [f"recorded_{n}_deg" for n in names])
+        rec = {"trunk": target.trunk_deg, **target.joints_deg}
+        for k, t in enumerate(target.time_s):
+            w.writerow([f"{t:.6f}"] + [f"{np.interp(t, hist['time_s'], sim[n]):.4f}"
+                                       for n in names] + [f"{rec[n][k]:.4f}" for n in names])
+
+
+def _plot(path: Path, res, target, summary: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    hist = res.histories
+    sim = simulated_angles_deg(hist["state"])
+    rec = {"trunk": target.trunk_deg, **target.joints_deg}
+    names = ("trunk", *SCORED_JOINTS)
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    for ax, name in zip(axes.ravel(), names, strict=True):
+        ax.plot(hist["time_s"], sim[name], label="simulation")
+        ax.plot(target.time_s, rec[name], "o", ms=3, label="recording")
+        ax.set_title(name.replace("_", " "))
+        ax.set_ylabel("angle (deg)")
+    for ax in axes[1]:
+        ax.set_xlabel("time from touchdown (s)")
+    axes[0, 0].legend(fontsize=8)
+    label = "SYNTHETIC recording" if summary["synthetic_recording"] else "recording"
+    fig.suptitle(f"Matching simulation vs {label}: score {summary['score_pct']:.1f} % "
+                 f"(paper 7.8 %), peak height {summary['peak_height_m']:.3f} m vs "
+                 f"{summary['recorded_peak_height_m']:.3f} m", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

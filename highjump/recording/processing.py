@@ -1,0 +1,530 @@
+"""Digitised landmarks -> what the model is compared with (see docs/processing.md).
+
+``process(recording, athlete)`` smooths each landmark coordinate with a quintic smoothing
+spline (highjump.recording.smoothing) and derives, at the frame times and at any time in the
+recorded span:
+
+* segment angles ``phi`` (docs/conventions.md directions) and their rates, from the smoothed
+  landmark positions and the splines' first derivatives,
+  ``d/dt atan2(dy, dx) = (dx dy' - dy dx') / (dx^2 + dy^2)``, so noisy angles are never
+  differentiated;
+* the Figure 1 joint angles and trunk orientation, with rates;
+* segment and whole-body mass centres and velocities, treating every segment as rigid (the
+  model's wobbling masses move relative to their segments; video cannot see that);
+* whole-body angular momentum about the mass centre, reported as ``-H_z``;
+* contact time, peak height, touchdown conditions (Table 1 keys), takeoff values and the
+  elbow / free-knee ``PrescribedMotion`` the simulator is driven with.
+
+The recording is duck-typed: any object with the fields of
+``highjump.recording.trial.Recording`` (name, landmark_names, time_s, xy_m (n, L, 2) with NaN
+= missing, rate_hz, touchdown_frame, takeoff_frame, synthetic, digitising_noise_sigma_m,
+description, metadata).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from highjump.model import GRAVITY_M_S2
+from highjump.prescribed import N_COEFFS, PrescribedMotion
+from highjump.recording.smoothing import (
+    DEFAULT_GCV_SIGMA_GRID_M,
+    GcvResult,
+    SmoothedSeries,
+    fit_quintic,
+    gcv_sigma,
+    gcv_sigma_per_series,
+)
+
+TWO_PI = 2.0 * math.pi
+
+# docs/conventions.md: phi_segment is the angle of the vector from the first landmark to the
+# second, anticlockwise from +x
+SEGMENT_DIRECTIONS = {
+    "foot": ("heel", "toe"),
+    "shank": ("ankle", "knee"),
+    "thigh": ("knee", "hip"),
+    "trunk": ("hip", "shoulder"),
+    "upper_arm": ("shoulder", "elbow"),
+    "lower_arm": ("elbow", "wrist"),
+    "free_thigh": ("free_knee", "hip"),
+    "free_shank": ("free_ankle", "free_knee"),
+}
+SEGMENTS = tuple(SEGMENT_DIRECTIONS)
+# the athlete file's anatomical proximal -> distal joints (com_from_proximal_m is measured
+# from the first), and the turn from that direction to anterior (+1 anticlockwise): the limbs
+# point down when standing facing +x, so anterior is 90 deg anticlockwise of proximal->distal;
+# the trunk points up, so anterior is 90 deg clockwise (highjump.model's frames agree)
+ANATOMICAL_ENDS = {
+    "shank": ("knee", "ankle"),
+    "thigh": ("hip", "knee"),
+    "trunk": ("hip", "shoulder"),
+    "upper_arm": ("shoulder", "elbow"),
+    "lower_arm": ("elbow", "wrist"),
+    "free_thigh": ("hip", "free_knee"),
+    "free_shank": ("free_knee", "free_ankle"),
+}
+ANTERIOR_TURN = {"shank": 1, "thigh": 1, "trunk": -1, "upper_arm": 1, "lower_arm": 1,
+                 "free_thigh": 1, "free_shank": 1}
+# joint angle = offset + sum(coefficient * phi_segment)   (docs/conventions.md, Figure 1)
+JOINT_DEFINITIONS = {
+    "ankle": (0.0, {"shank": 1, "foot": -1}),
+    "knee": (math.pi, {"thigh": -1, "shank": 1}),
+    "hip": (math.pi, {"thigh": -1, "trunk": 1}),
+    "shoulder": (-math.pi, {"upper_arm": 1, "trunk": -1}),
+    "elbow": (math.pi, {"lower_arm": -1, "upper_arm": 1}),
+    "free_hip": (math.pi, {"free_thigh": -1, "trunk": 1}),
+    "free_knee": (math.pi, {"free_thigh": -1, "free_shank": 1}),
+    "trunk": (math.pi, {"trunk": -1}),
+}
+JOINTS = tuple(JOINT_DEFINITIONS)
+# branch of each joint angle (its mean over the recording lies in [low, low + 2 pi)): the
+# hinge angles (180 deg = straight) in [0, 360) deg, the others in [-180, 180) deg
+JOINT_BRANCH_LOW_RAD = {"ankle": -math.pi, "knee": 0.0, "hip": 0.0, "shoulder": -math.pi,
+                        "elbow": 0.0, "free_hip": 0.0, "free_knee": 0.0, "trunk": -math.pi}
+REQUIRED_LANDMARKS = tuple(sorted({n for ends in SEGMENT_DIRECTIONS.values() for n in ends}))
+PRESCRIBED_JOINTS = ("elbow", "free_knee")
+TOUCHDOWN_JOINTS = ("ankle", "knee", "hip", "shoulder", "elbow", "free_hip", "free_knee",
+                    "trunk")
+DEFAULT_MAX_GAP_FRAMES = 5
+
+
+def _rot90(v: np.ndarray) -> np.ndarray:
+    """Rotate (..., 2) vectors 90 deg anticlockwise."""
+    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+# --------------------------------------------------------------------------------------
+# analytic core: positions and velocities of landmarks -> body kinematics
+# --------------------------------------------------------------------------------------
+
+
+def segment_angle_and_rate(d: np.ndarray, d_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """atan2 angle in (-pi, pi] (not unwrapped) and its rate of a (..., 2) vector and its rate."""
+    angle = np.arctan2(d[..., 1], d[..., 0])
+    rate = _cross(d, d_dot) / np.sum(d * d, axis=-1)
+    return angle, rate
+
+
+def unwrap_near(angle: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """angle + 2 pi k with k chosen per element to be nearest the reference."""
+    return angle + TWO_PI * np.round((reference - angle) / TWO_PI)
+
+
+@dataclass(frozen=True, eq=False)
+class BodyKinematics:
+    """Rigid-segment kinematics at a set of instants (leading axis time, m = instants)."""
+
+    segment_angle_raw_rad: dict  # atan2 in (-pi, pi], (m,)
+    segment_rate_rad_s: dict  # (m,)
+    segment_com_m: dict  # (m, 2)
+    segment_com_velocity_m_s: dict  # (m, 2)
+    com_m: np.ndarray  # (m, 2)
+    com_velocity_m_s: np.ndarray  # (m, 2)
+    h_z_kg_m2_s: np.ndarray  # (m,) about the mass centre, +z (anticlockwise)
+
+
+def segment_mass_centres(athlete, pos: dict, vel: dict, foot_rate: np.ndarray):
+    """Each segment's mass centre and its velocity from landmark positions and velocities.
+
+    Long segments: the mass centre sits at the athlete file's fractions of the digitised
+    proximal -> distal vector (along, and anterior perpendicular), so it is linear in the
+    landmarks and its velocity is exact. Foot: the athlete's foot frame placed at the ankle
+    landmark with x along heel -> toe (y 90 deg anticlockwise), ``foot_rate`` its angular
+    velocity.
+    """
+    r, v = {}, {}
+    foot = athlete.segments["foot"]
+    d = pos["toe"] - pos["heel"]
+    ex = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    ey = _rot90(ex)
+    r["foot"] = pos["ankle"] + foot.com_x_m * ex + foot.com_y_m * ey
+    w = np.asarray(foot_rate)[..., None]
+    v["foot"] = vel["ankle"] + w * (foot.com_x_m * ey - foot.com_y_m * ex)
+    for name, (prox, dist) in ANATOMICAL_ENDS.items():
+        seg = athlete.segments[name]
+        along = seg.com_from_proximal_m / seg.length_m
+        perp = ANTERIOR_TURN[name] * seg.com_perp_m / seg.length_m
+        d = pos[dist] - pos[prox]
+        dd = vel[dist] - vel[prox]
+        r[name] = pos[prox] + along * d + perp * _rot90(d)
+        v[name] = vel[prox] + along * dd + perp * _rot90(dd)
+    return r, v
+
+
+def whole_body(masses: dict, inertias: dict, rates: dict, r: dict, v: dict):
+    """Mass centre, its velocity and H_z about it of rigid bodies (dicts keyed by body).
+
+    ``H_z = sum(I_i w_i + m_i (r_i - r_c) x (v_i - v_c))``.
+    """
+    names = list(masses)
+    m_total = math.fsum(masses[n] for n in names)
+    rc = sum(masses[n] * r[n] for n in names) / m_total
+    vc = sum(masses[n] * v[n] for n in names) / m_total
+    hz = sum(inertias[n] * np.asarray(rates[n]) + masses[n] * _cross(r[n] - rc, v[n] - vc)
+             for n in names)
+    return rc, vc, hz
+
+
+def body_kinematics(athlete, pos: dict, vel: dict) -> BodyKinematics:
+    """Angles, rates, mass centres and angular momentum from landmark positions/velocities.
+
+    ``pos``/``vel``: landmark name -> (..., 2) arrays (m, m/s), at least REQUIRED_LANDMARKS.
+    """
+    angle, rate = {}, {}
+    for seg, (a, b) in SEGMENT_DIRECTIONS.items():
+        angle[seg], rate[seg] = segment_angle_and_rate(pos[b] - pos[a], vel[b] - vel[a])
+    r, v = segment_mass_centres(athlete, pos, vel, rate["foot"])
+    segs = athlete.segments
+    rc, vc, hz = whole_body({n: segs[n].mass_kg for n in SEGMENTS},
+                            {n: segs[n].inertia_about_com_kg_m2 for n in SEGMENTS}, rate, r, v)
+    return BodyKinematics(angle, rate, r, v, rc, vc, hz)
+
+
+def joint_angles_from_segments(phi: dict, phi_rate: dict, offsets: dict | None = None):
+    """Figure 1 joint angles and rates from (unwrapped) segment angles and rates."""
+    angles, rates = {}, {}
+    for joint, (const, terms) in JOINT_DEFINITIONS.items():
+        angles[joint] = const + sum(c * phi[s] for s, c in terms.items())
+        rates[joint] = sum(c * phi_rate[s] for s, c in terms.items())
+        if offsets is not None:
+            angles[joint] = angles[joint] + offsets[joint]
+    return angles, rates
+
+
+# --------------------------------------------------------------------------------------
+# results
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Kinematics:
+    """Processed kinematics at instants ``time_s`` (radians and SI inside)."""
+
+    time_s: np.ndarray
+    segment_angle_rad: dict  # SEGMENTS, unwrapped
+    segment_rate_rad_s: dict
+    joint_angle_rad: dict  # JOINTS (ankle ... free_knee, trunk)
+    joint_rate_rad_s: dict
+    com_m: np.ndarray  # (m, 2) or (2,)
+    com_velocity_m_s: np.ndarray
+    angular_momentum_kg_m2_s: np.ndarray  # -H_z, forward somersault positive
+
+    def to_degrees(self) -> dict:
+        """Named columns for people: angles in deg (``_deg``), rates in deg/s (``_deg_s``)."""
+        cols: dict = {"time_s": self.time_s}
+        for j in JOINTS:
+            cols[f"{j}_deg"] = np.degrees(self.joint_angle_rad[j])
+            cols[f"{j}_deg_s"] = np.degrees(self.joint_rate_rad_s[j])
+        for s in SEGMENTS:
+            cols[f"phi_{s}_deg"] = np.degrees(self.segment_angle_rad[s])
+            cols[f"phi_{s}_deg_s"] = np.degrees(self.segment_rate_rad_s[s])
+        com, vel = self.com_m, self.com_velocity_m_s
+        cols.update(com_x_m=com[..., 0], com_y_m=com[..., 1], com_vx_m_s=vel[..., 0],
+                    com_vy_m_s=vel[..., 1],
+                    angular_momentum_kg_m2_s=self.angular_momentum_kg_m2_s)
+        return cols
+
+
+@dataclass(frozen=True)
+class SmoothingInfo:
+    """How the landmark coordinates were smoothed."""
+
+    method: str  # "known_sigma", "gcv_pooled" or "gcv_per_coordinate"
+    sigma_m: float  # digitising noise per coordinate used (known or GCV's estimate)
+    knots: str  # "data" (fixed, every interior frame) or "adaptive" (FITPACK's choice)
+    s: dict  # (landmark, "x"|"y") -> FITPACK smoothing condition used
+    n: dict  # (landmark, "x"|"y") -> samples fitted
+    gcv: GcvResult | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class ProcessedTrial:
+    """A processed recording: kinematics on the frame times and callable at any time."""
+
+    name: str
+    synthetic: bool
+    time_s: np.ndarray
+    touchdown_frame: int
+    takeoff_frame: int
+    frames: Kinematics
+    contact_time_s: float
+    peak_height_m: float
+    smoothing: SmoothingInfo
+    athlete: object = field(repr=False)
+    splines: dict = field(repr=False)  # (landmark, axis) -> SmoothedSeries
+    raw_xy_m: dict = field(repr=False)  # landmark -> (n, 2) digitised (NaN = missing)
+    _phi_reference: dict = field(repr=False)
+    _joint_offsets: dict = field(repr=False)
+
+    # ----- evaluation -------------------------------------------------------------------
+
+    @property
+    def touchdown_time_s(self) -> float:
+        return float(self.time_s[self.touchdown_frame])
+
+    @property
+    def takeoff_time_s(self) -> float:
+        return float(self.time_s[self.takeoff_frame])
+
+    def landmark_position(self, name: str, t, nu: int = 0) -> np.ndarray:
+        """Smoothed landmark position (nu = 0), velocity (1) or acceleration (2), (m, 2)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.stack([self.splines[(name, "x")](t, nu), self.splines[(name, "y")](t, nu)],
+                        axis=-1)
+
+    def at(self, t) -> Kinematics:
+        """Kinematics at time(s) t (s, recording clock); scalar t gives scalar entries."""
+        scalar = np.ndim(t) == 0
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        pos = {n: self.landmark_position(n, tt) for n in REQUIRED_LANDMARKS}
+        vel = {n: self.landmark_position(n, tt, 1) for n in REQUIRED_LANDMARKS}
+        body = body_kinematics(self.athlete, pos, vel)
+        phi = {s: unwrap_near(body.segment_angle_raw_rad[s],
+                              np.interp(tt, self.time_s, self._phi_reference[s]))
+               for s in SEGMENTS}
+        angles, rates = joint_angles_from_segments(phi, body.segment_rate_rad_s,
+                                                   self._joint_offsets)
+        kin = Kinematics(tt, phi, dict(body.segment_rate_rad_s), angles, rates, body.com_m,
+                         body.com_velocity_m_s, -body.h_z_kg_m2_s)
+        return _first(kin) if scalar else kin
+
+    def to_degrees(self) -> dict:
+        """Frame-by-frame columns (``_deg``, ``_deg_s``, SI for the rest)."""
+        return self.frames.to_degrees()
+
+    # ----- summaries --------------------------------------------------------------------
+
+    def touchdown_conditions(self) -> dict:
+        """Touchdown conditions in wilson_table1.toml's ``[touchdown]`` keys and units."""
+        k = self.at(self.touchdown_time_s)
+        out = {"com_vx_m_s": float(k.com_velocity_m_s[0]),
+               "com_vy_m_s": float(k.com_velocity_m_s[1])}
+        for j in TOUCHDOWN_JOINTS:
+            out[f"{j}_deg"] = math.degrees(k.joint_angle_rad[j])
+            out[f"{j}_deg_s"] = math.degrees(k.joint_rate_rad_s[j])
+        return out
+
+    def write_touchdown_toml(self, path, source: str | None = None) -> Path:
+        """Write a touchdown file (``[touchdown]`` table) that highjump.touchdown reads."""
+        path = Path(path)
+        if source is None:
+            source = (f"recording '{self.name}'{' (SYNTHETIC)' if self.synthetic else ''}, "
+                      f"frame {self.touchdown_frame} at t = {self.touchdown_time_s:.4f} s, "
+                      f"processed by highjump.recording.processing "
+                      f"({self.smoothing.method}, sigma = {1e3 * self.smoothing.sigma_m:.3g}"
+                      f" mm)")
+        lines = [
+            "# Touchdown conditions from a processed recording (highjump.recording.processing).",
+            "# Angles follow docs/conventions.md (the project's Figure 1).",
+            "[touchdown]",
+            f"source = {json.dumps(source)}",
+        ]
+        lines += [f"{key} = {round(value, 6)!r}"
+                  for key, value in self.touchdown_conditions().items()]
+        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        return path
+
+    def takeoff_values(self) -> dict:
+        """Values at the takeoff frame (SI, angles in deg with ``_deg`` keys)."""
+        k = self.at(self.takeoff_time_s)
+        out = {"time_s": self.takeoff_time_s, "contact_time_s": self.contact_time_s,
+               "peak_height_m": self.peak_height_m,
+               "com_x_m": float(k.com_m[0]), "com_y_m": float(k.com_m[1]),
+               "com_vx_m_s": float(k.com_velocity_m_s[0]),
+               "com_vy_m_s": float(k.com_velocity_m_s[1]),
+               "angular_momentum_kg_m2_s": float(k.angular_momentum_kg_m2_s)}
+        for j in TOUCHDOWN_JOINTS:
+            out[f"{j}_deg"] = math.degrees(k.joint_angle_rad[j])
+            out[f"{j}_deg_s"] = math.degrees(k.joint_rate_rad_s[j])
+        return out
+
+    # ----- joint-angle series for the angle-driven joints -------------------------------
+
+    def raw_joint_angle(self, joint: str) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angle (rad) per frame from the digitised (unsmoothed) landmarks and its
+        propagated noise (rad, first order, from the landmark sigma and the smoothed
+        geometry). Frames with a missing landmark are NaN."""
+        const, terms = JOINT_DEFINITIONS[joint]
+        smooth = self.frames.joint_angle_rad[joint]
+        sigma = self.smoothing.sigma_m
+        value = np.full(len(self.time_s), const)
+        grad: dict = {}
+        for seg, c in terms.items():
+            a, b = SEGMENT_DIRECTIONS[seg]
+            d = self.raw_xy_m[b] - self.raw_xy_m[a]
+            value = value + c * np.arctan2(d[:, 1], d[:, 0])
+            ds = self.landmark_position(b, self.time_s) - self.landmark_position(a, self.time_s)
+            g = c * _rot90(ds) / np.sum(ds * ds, axis=-1, keepdims=True)  # d phi / d b
+            grad[b] = grad.get(b, 0.0) + g
+            grad[a] = grad.get(a, 0.0) - g
+        value = unwrap_near(value, smooth)
+        noise = sigma * np.sqrt(sum(np.sum(g * g, axis=-1) for g in grad.values()))
+        return value, noise
+
+    def joint_angle_spline(self, joint: str) -> SmoothedSeries:
+        """Quintic smoothing spline of the digitised joint angle (weights 1 / propagated
+        noise, s = number of frames; interpolating when the noise is zero)."""
+        value, noise = self.raw_joint_angle(joint)
+        ok = np.isfinite(value)
+        if self.smoothing.sigma_m > 0:
+            return fit_quintic(self.time_s[ok], value[ok], s=float(ok.sum()),
+                               weights=1.0 / noise[ok], knots=self.smoothing.knots)
+        return fit_quintic(self.time_s[ok], value[ok], s=0.0, knots=self.smoothing.knots)
+
+    def prescribed_motion(self, joints: tuple[str, ...] = PRESCRIBED_JOINTS,
+                          extend_s: float = 0.5) -> PrescribedMotion:
+        """The elbow and free-knee histories for the simulator, t = 0 at the touchdown frame.
+
+        Quintic pieces of each joint angle's smoothing spline; after the last frame the angle
+        continues at its final rate (continuous angle and rate) for the rest of any
+        simulated contact, instead of extrapolating the last quintic.
+        """
+        pieces = []
+        t0 = self.touchdown_time_s
+        for joint in joints:
+            pp = self.joint_angle_spline(joint).ppoly()
+            x = pp.x - t0
+            end = x[-1]
+            angle, rate = float(pp(pp.x[-1])), float(pp(pp.x[-1], 1))
+            c = np.zeros((N_COEFFS, pp.c.shape[1] + 1))
+            c[N_COEFFS - pp.c.shape[0]:, :-1] = pp.c
+            c[-1, -1], c[-2, -1] = angle, rate
+            pieces.append(PPoly(c, np.append(x, end + extend_s)))
+        sm = self.smoothing
+        source = (f"recording '{self.name}'{' (SYNTHETIC)' if self.synthetic else ''}: quintic "
+                  f"smoothing splines of the {' and '.join(joints)} angles (landmark sigma "
+                  f"{1e3 * sm.sigma_m:.3g} mm, {sm.method}), t = 0 at touchdown frame "
+                  f"{self.touchdown_frame}; constant rate after the last frame")
+        return PrescribedMotion(pieces, tuple(joints), source=source)
+
+
+def _first(kin: Kinematics) -> Kinematics:
+    return Kinematics(
+        float(kin.time_s[0]),
+        {k: float(v[0]) for k, v in kin.segment_angle_rad.items()},
+        {k: float(v[0]) for k, v in kin.segment_rate_rad_s.items()},
+        {k: float(v[0]) for k, v in kin.joint_angle_rad.items()},
+        {k: float(v[0]) for k, v in kin.joint_rate_rad_s.items()},
+        kin.com_m[0], kin.com_velocity_m_s[0], float(kin.angular_momentum_kg_m2_s[0]))
+
+
+# --------------------------------------------------------------------------------------
+# processing
+# --------------------------------------------------------------------------------------
+
+
+def _longest_gap(valid: np.ndarray) -> int:
+    longest = run = 0
+    for ok in valid:
+        run = 0 if ok else run + 1
+        longest = max(longest, run)
+    return longest
+
+
+def process(recording, athlete, sigma_m="recording", gcv: str = "pooled", knots: str = "data",
+            gcv_grid_sigma_m=DEFAULT_GCV_SIGMA_GRID_M,
+            max_gap_frames: int | None = None) -> ProcessedTrial:
+    """Smooth a recording's landmarks and derive the kinematics the model is compared with.
+
+    sigma_m: digitising noise per coordinate (m); "recording" (default) takes the recording's
+    ``digitising_noise_sigma_m``; None (or a recording without one) chooses it by GCV
+    (``gcv="pooled"``: one sigma for all coordinates; ``"per_coordinate"``: one each).
+    knots: "data" (default; fixed knots at the interior frames, the fit a linear smoother) or
+    "adaptive" (FITPACK places fewer knots; GCV is unreliable then, see docs/processing.md).
+    Missing samples (NaN) are dropped before fitting; a gap longer than ``max_gap_frames``
+    (default: the recording's own ``max_gap_frames`` if it has one, else 5), including at
+    either end, raises ValueError.
+    """
+    if max_gap_frames is None:
+        max_gap_frames = int(getattr(recording, "max_gap_frames", DEFAULT_MAX_GAP_FRAMES))
+    names = tuple(recording.landmark_names)
+    missing = [n for n in REQUIRED_LANDMARKS if n not in names]
+    if missing:
+        raise ValueError(f"recording '{recording.name}' lacks landmarks: {', '.join(missing)}")
+    t = np.asarray(recording.time_s, dtype=float)
+    xy = np.asarray(recording.xy_m, dtype=float)
+    if xy.shape != (len(t), len(names), 2):
+        raise ValueError(f"xy_m has shape {xy.shape}, expected {(len(t), len(names), 2)}")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("time_s must increase")
+    td, to = int(recording.touchdown_frame), int(recording.takeoff_frame)
+    if not 0 <= td < to < len(t):
+        raise ValueError(f"need 0 <= touchdown_frame < takeoff_frame < {len(t)}, "
+                         f"got {td}, {to}")
+    raw = {n: xy[:, names.index(n), :] for n in REQUIRED_LANDMARKS}
+    series = {}
+    for n in REQUIRED_LANDMARKS:
+        for axis, i in (("x", 0), ("y", 1)):
+            y = raw[n][:, i]
+            gap = _longest_gap(np.isfinite(y))
+            if gap > max_gap_frames:
+                raise ValueError(f"landmark '{n}' {axis}: gap of {gap} frames exceeds "
+                                 f"max_gap_frames = {max_gap_frames}")
+            series[(n, axis)] = (t, y)
+
+    if isinstance(sigma_m, str):
+        if sigma_m != "recording":
+            raise ValueError(f"sigma_m: expected a number, None or 'recording', got {sigma_m!r}")
+        sigma_m = getattr(recording, "digitising_noise_sigma_m", None)
+    gcv_result = None
+    per_sigma = None
+    if sigma_m is None:
+        if gcv == "pooled":
+            gcv_result = gcv_sigma(list(series.values()), gcv_grid_sigma_m, knots)
+        elif gcv == "per_coordinate":
+            gcv_result = gcv_sigma_per_series(list(series.values()), gcv_grid_sigma_m,
+                                              knots)
+            per_sigma = dict(zip(series, gcv_result.per_series_sigma_m, strict=True))
+        else:
+            raise ValueError(f"gcv: expected 'pooled' or 'per_coordinate', got {gcv!r}")
+        sigma_m = gcv_result.sigma_m
+        method = f"gcv_{gcv}"
+    else:
+        sigma_m = float(sigma_m)
+        if not sigma_m >= 0:
+            raise ValueError(f"sigma_m must be >= 0, got {sigma_m}")
+        method = "known_sigma"
+
+    splines, s_used, n_used = {}, {}, {}
+    for key, (tk, yk) in series.items():
+        sig = sigma_m if per_sigma is None else per_sigma[key]
+        n_ok = int(np.isfinite(yk).sum())
+        splines[key] = fit_quintic(tk, yk, s=n_ok * sig**2, knots=knots)
+        s_used[key], n_used[key] = n_ok * sig**2, n_ok
+    smoothing = SmoothingInfo(method, float(sigma_m), knots, s_used, n_used, gcv_result)
+
+    # frames: unwrap each segment angle along the frames, first frame in (-pi, pi]
+    def spl(n, nu):
+        return np.stack([splines[(n, "x")](t, nu), splines[(n, "y")](t, nu)], axis=-1)
+
+    body = body_kinematics(athlete, {n: spl(n, 0) for n in REQUIRED_LANDMARKS},
+                           {n: spl(n, 1) for n in REQUIRED_LANDMARKS})
+    phi = {s: np.unwrap(body.segment_angle_raw_rad[s]) for s in SEGMENTS}
+    angles, rates = joint_angles_from_segments(phi, body.segment_rate_rad_s)
+    offsets = {}
+    for j in JOINTS:
+        low = JOINT_BRANCH_LOW_RAD[j]
+        offsets[j] = -TWO_PI * math.floor((float(np.mean(angles[j])) - low) / TWO_PI)
+        angles[j] = angles[j] + offsets[j]
+    frames = Kinematics(t, phi, dict(body.segment_rate_rad_s), angles, rates, body.com_m,
+                        body.com_velocity_m_s, -body.h_z_kg_m2_s)
+    y_to, vy_to = body.com_m[to, 1], body.com_velocity_m_s[to, 1]
+    return ProcessedTrial(
+        name=str(recording.name), synthetic=bool(getattr(recording, "synthetic", False)),
+        time_s=t, touchdown_frame=td, takeoff_frame=to, frames=frames,
+        contact_time_s=float(t[to] - t[td]),
+        peak_height_m=float(y_to + max(vy_to, 0.0) ** 2 / (2 * GRAVITY_M_S2)),
+        smoothing=smoothing, athlete=athlete, splines=splines, raw_xy_m=raw,
+        _phi_reference=phi, _joint_offsets=offsets,
+    )
