@@ -6,6 +6,7 @@ contact time, takeoff angular momentum and cost against the finest step.
 
 from __future__ import annotations
 
+import argparse
 import time
 
 from highjump.activation import STARTING_GUESS_PATH, load_activations
@@ -14,8 +15,12 @@ from highjump.api import load_simulator
 STEPS_S = (2e-3, 1e-3, 5e-4, 4e-4, 2e-4, 1e-4, 5e-5, 2.5e-5)
 
 
-def main() -> None:
-    controls = load_activations(STARTING_GUESS_PATH)
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m bench.step_convergence",
+                                     description=__doc__)
+    parser.add_argument("--activations", help="activation file (default: starting guess)")
+    args = parser.parse_args(argv)
+    controls = load_activations(args.activations or STARTING_GUESS_PATH)
     rows = []
     for step in STEPS_S:
         sim = load_simulator(step_s=step)

@@ -35,6 +35,7 @@ STATUS = {
     NO_TAKEOFF: "no takeoff within the time limit",
 }
 _Q = {name: i for i, name in enumerate(eom.COORDINATES)}
+_COM_VY = eom.BODY_OUTPUTS.index("com_vy")
 
 
 @njit(cache=True)
@@ -45,6 +46,7 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
     pp_breaks, pp_coefs, pp_n, anchors = model[5], model[6], model[7], model[8]
     r, kin = work[2], work[4]
     f = np.empty(4)
+    body = np.empty(len(eom.BODY_OUTPUTS))
     max_steps = hist_y.shape[0] - 1
     toe_landed = False
     for n in range(max_steps):
@@ -70,11 +72,14 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
             else:
                 anchors[c] = np.nan
         forces.contact_forces(kin, anchors, contact, f)
-        # takeoff is toe-off: the heel may bounce before the foot is flat
+        # takeoff is toe-off with the body on its way up: the heel (and the toe, at foot
+        # slap) may bounce off the ground early in contact while the body still falls
         if f[1] > 0.0:
             toe_landed = True
         elif toe_landed and f[3] <= 0.0:
-            return TAKEOFF, n + 1
+            eom.body_outputs(y[:NQ], y[NQ:2 * NQ], r, p, body)
+            if body[_COM_VY] > 0.0:
+                return TAKEOFF, n + 1
     return NO_TAKEOFF, max_steps
 
 
