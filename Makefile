@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup derive simulate recording match test lint bench convergence figures clean
+.PHONY: setup derive simulate recording match tables study test lint bench convergence figures clean
 
 setup: $(STAMP)
 
@@ -25,6 +25,21 @@ recording: $(STAMP)
 
 match: $(STAMP)
 	$(VENV)/bin/highjump match --budget $(or $(BUDGET),quick)
+
+optimise-%: $(STAMP)
+	$(VENV)/bin/highjump optimise $* --budget $(or $(BUDGET),quick) $(if $(REPEATS),--repeat-evaluations $(REPEATS))
+
+tables: $(STAMP)
+	$(VENV)/bin/highjump report
+
+# the main job: match, the four optimisations and the report (about 15 min on 2 cores)
+study: $(STAMP)
+	$(VENV)/bin/highjump match --budget quick
+	$(VENV)/bin/highjump optimise 1 --budget quick --repeat-evaluations 8000
+	$(VENV)/bin/highjump optimise 2 --budget quick --repeat-evaluations 8000
+	$(VENV)/bin/highjump optimise 3 --budget quick --repeat-evaluations 8000
+	$(VENV)/bin/highjump optimise 4 --budget quick --repeat-evaluations 3000
+	$(VENV)/bin/highjump report
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check highjump derive tests bench

@@ -1,7 +1,8 @@
 """`make convergence`: the step-size study behind the default integration step.
 
-Runs the starting-guess takeoff at halving steps and prints a Markdown table of peak height,
-contact time, takeoff angular momentum and cost against the finest step.
+Runs a takeoff (the starting guess, or a match's matched model) at halving steps and prints
+a Markdown table of peak height, contact time, takeoff angular momentum and cost against the
+finest step.
 """
 
 from __future__ import annotations
@@ -19,11 +20,20 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench.step_convergence",
                                      description=__doc__)
     parser.add_argument("--activations", help="activation file (default: starting guess)")
+    parser.add_argument("--match", help="a match's summary.json: run the matched model (its "
+                        "recording's touchdown and splines, its stiffnesses and activations)")
     args = parser.parse_args(argv)
     controls = load_activations(args.activations or STARTING_GUESS_PATH)
+    if args.match:
+        from highjump.studies.objectives import MatchedModel
+
+        controls = MatchedModel(args.match).match_parameters
     rows = []
     for step in STEPS_S:
-        sim = load_simulator(step_s=step)
+        if args.match:
+            sim = MatchedModel(args.match, step_s=step).simulator
+        else:
+            sim = load_simulator(step_s=step)
         result = sim.run(controls, keep_histories=False)
         start = time.perf_counter()
         sim.run(controls, keep_histories=False)

@@ -79,6 +79,31 @@ def _match(args) -> int:
     return 0
 
 
+def _optimise(args) -> int:
+    from highjump.studies.run import run_study
+
+    s = run_study(args.n, match_summary=args.match, budget=args.budget, seed=args.seed,
+                  workers=args.workers, resume=args.resume, results=args.results,
+                  progress=not args.no_progress, repeat_evaluations=args.repeat_evaluations)
+    print(f"optimisation {args.n} ({s['description']}): objective {s['objective_m']:.3f} m, "
+          f"peak height {s['peak_height_m']:.3f} m, angular momentum "
+          f"{s['angular_momentum_kg_m2_s']:.1f} kg m^2/s")
+    print(f"knee {s['knee_takeoff_deg']:.0f} deg at takeoff, {s['knee_flight_deg']:.0f} in "
+          f"flight; ankle {s['ankle_takeoff_deg']:.0f} / {s['ankle_flight_deg']:.0f} deg")
+    print(f"repeats: spread of peak height {s['repeat_spread_peak_height_m']:.3f} m; "
+          f"{s['simulations']} simulations in {s['minutes']:.1f} min")
+    return 0
+
+
+def _report(args) -> int:
+    from highjump.studies.report import write_report
+
+    path = write_report(args.results)
+    print((args.results / "tables" / "tables.md").read_text())
+    print(f"wrote {path}, {args.results / 'tables'}/ and {args.results / 'figures'}/")
+    return 0
+
+
 def _recording(args) -> int:
     from highjump.recording.synthesize import main as synthesize
 
@@ -133,6 +158,29 @@ def build_parser() -> argparse.ArgumentParser:
     mat.add_argument("--out", type=Path, default=Path("results/match"))
     mat.add_argument("--no-progress", action="store_true")
     mat.set_defaults(func=_match)
+
+    opt = sub.add_parser("optimise", help="run the paper's optimisation N (1-4)",
+                         description="Maximise peak height minus the study's penalties by "
+                         "simulated annealing from the matched model (Opt 1 from the match, "
+                         "each next from the previous solution), with two independent repeats.")
+    opt.add_argument("n", type=int, choices=(1, 2, 3, 4))
+    opt.add_argument("--match", type=Path, default=Path("results/match/summary.json"))
+    opt.add_argument("--budget", choices=("quick", "standard", "paper"), default="quick")
+    opt.add_argument("--repeat-evaluations", type=int, default=None,
+                     help="evaluation limit of the two repeats (default: the budget's)")
+    opt.add_argument("--seed", type=int, default=0)
+    opt.add_argument("--workers", type=int, default=2)
+    opt.add_argument("--resume", action="store_true", help="continue from the checkpoints")
+    opt.add_argument("--results", type=Path, default=Path("results"))
+    opt.add_argument("--no-progress", action="store_true")
+    opt.set_defaults(func=_optimise)
+
+    rep = sub.add_parser("report", help="Tables 2 and 3, sensitivity, figures and the report",
+                         description="Fill the paper's Tables 2 and 3 with our results (beside "
+                         "the paper's; Markdown and CSV), run the onset sensitivity analysis, "
+                         "draw Figures 3 and 4 and stick figures, and write results/report.md.")
+    rep.add_argument("--results", type=Path, default=Path("results"))
+    rep.set_defaults(func=_report)
 
     rec = sub.add_parser("recording", help="regenerate the SYNTHETIC recorded trials",
                          description="Make the synthetic recordings (CSV and C3D) from the "

@@ -21,9 +21,11 @@ from highjump.integrator import Stages, rk4_step
 from highjump.model import ModelArrays
 from highjump.touchdown import initial_state
 
-DEFAULT_STEP_S = 0.0005
+DEFAULT_STEP_S = 0.0004
 DEFAULT_MAX_TIME_S = 0.5
 DEFAULT_MAX_DEPTH_M = 0.06
+# the foot must stay off the ground this long for the contact to have ended
+AIRBORNE_CONFIRM_S = 0.01
 FLIGHT_WINDOW_S = 0.1
 
 TAKEOFF, NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP, NO_TAKEOFF = range(5)
@@ -35,20 +37,20 @@ STATUS = {
     NO_TAKEOFF: "no takeoff within the time limit",
 }
 _Q = {name: i for i, name in enumerate(eom.COORDINATES)}
-_COM_VY = eom.BODY_OUTPUTS.index("com_vy")
 
 
 @njit(cache=True)
-def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux):
-    """Step until takeoff; returns (status, number of steps taken)."""
+def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux,
+               airborne_steps):
+    """Step until takeoff; returns (status, step index of takeoff or of the failure)."""
     p = model[0]
     contact = model[3]
     pp_breaks, pp_coefs, pp_n, anchors = model[5], model[6], model[7], model[8]
     r, kin = work[2], work[4]
     f = np.empty(4)
-    body = np.empty(len(eom.BODY_OUTPUTS))
     max_steps = hist_y.shape[0] - 1
     toe_landed = False
+    unloaded_at = -1
     for n in range(max_steps):
         t = n * dt
         hist_y[n] = y
@@ -72,14 +74,18 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
             else:
                 anchors[c] = np.nan
         forces.contact_forces(kin, anchors, contact, f)
-        # takeoff is toe-off with the body on its way up: the heel (and the toe, at foot
-        # slap) may bounce off the ground early in contact while the body still falls
+        # takeoff is toe-off: both points unloaded once the toe has landed (the heel may
+        # bounce before the foot is flat), and staying unloaded for `airborne_steps`: a
+        # shorter lift (foot-slap chatter) is still contact. Takeoff is dated to the unload.
         if f[1] > 0.0:
             toe_landed = True
-        elif toe_landed and f[3] <= 0.0:
-            eom.body_outputs(y[:NQ], y[NQ:2 * NQ], r, p, body)
-            if body[_COM_VY] > 0.0:
-                return TAKEOFF, n + 1
+        if f[1] > 0.0 or f[3] > 0.0:
+            unloaded_at = -1
+        elif toe_landed:
+            if unloaded_at < 0:
+                unloaded_at = n + 1
+            if n + 1 - unloaded_at >= airborne_steps:
+                return TAKEOFF, unloaded_at
     return NO_TAKEOFF, max_steps
 
 
@@ -140,7 +146,9 @@ class Simulator:
         model.anchors[1] = self._heel_x(y)
         work = self.work.arrays()
         status, n = _integrate(y, model.packed(), controls, self.step_s, self.max_depth_m,
-                               work, self.stages.arrays(), self.hist_y, self.hist_aux)
+                               work, self.stages.arrays(), self.hist_y, self.hist_aux,
+                               int(round(AIRBORNE_CONFIRM_S / self.step_s)))
+        y = self.hist_y[n].copy()
         t_end = n * self.step_s
         if status != TAKEOFF:
             return TakeoffResult(ok=False, status=STATUS[status], contact_time_s=t_end,

@@ -1,0 +1,157 @@
+"""The paper's four optimisations as objectives over the 55 activation parameters.
+
+Every study drives the matched model: the recording's touchdown conditions and elbow and
+free-knee splines, the matched foot-ground stiffness factors (from the match's summary).
+
+- Opt 1: peak height.
+- Opt 2: minus 0.05 m per 1 % that the takeoff angular momentum lies outside +-10 % of the
+  recording's.
+- Opt 3: also minus 0.01 m per degree that the knee exceeds 180 deg or the ankle 160 deg, at
+  takeoff or during the first 100 ms of flight at constant angular acceleration.
+- Opt 4: the mean of the Opt 3 scores of four simulations with the knee or the hip extensor
+  onset shifted by +5 or -5 ms (ramp times kept).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from highjump.activation import shift_onsets
+from highjump.match.objective import STIFFNESS_SLOTS, MatchObjective
+from highjump.optimise import Evaluator
+
+AM_TOLERANCE_PCT = 10.0
+AM_PENALTY_M_PER_PCT = 0.05
+LIMIT_PENALTY_M_PER_DEG = 0.01
+LIMITS_DEG = {"knee": 180.0, "ankle": 160.0}
+PERTURBATION_S = 0.005
+PERTURBATIONS = (("knee +5", {"knee_extensor": +PERTURBATION_S}),
+                 ("knee -5", {"knee_extensor": -PERTURBATION_S}),
+                 ("hip +5", {"hip_extensor": +PERTURBATION_S}),
+                 ("hip -5", {"hip_extensor": -PERTURBATION_S}))
+FAILED = -10.0  # m: far below any jump
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One simulation scored as a study does (heights in m, angles in deg)."""
+
+    ok: bool
+    status: str
+    score_m: float
+    peak_height_m: float
+    angular_momentum_kg_m2_s: float
+    knee_takeoff_deg: float
+    knee_flight_deg: float
+    ankle_takeoff_deg: float
+    ankle_flight_deg: float
+    am_penalty_m: float
+    limit_penalty_m: float
+    contact_time_s: float
+
+    def violations(self, recorded_am: float) -> dict:
+        """Which constraints the simulation breaks (for starring table cells)."""
+        am_pct = 100 * abs(self.angular_momentum_kg_m2_s - recorded_am) / abs(recorded_am)
+        return {"angular_momentum": am_pct > AM_TOLERANCE_PCT,
+                "knee_takeoff": self.knee_takeoff_deg > LIMITS_DEG["knee"],
+                "knee_flight": self.knee_flight_deg > LIMITS_DEG["knee"],
+                "ankle_takeoff": self.ankle_takeoff_deg > LIMITS_DEG["ankle"],
+                "ankle_flight": self.ankle_flight_deg > LIMITS_DEG["ankle"]}
+
+
+def penalties_m(kind: int, angular_momentum, recorded_am, knee_flight_deg, ankle_flight_deg):
+    """(angular-momentum penalty, joint-limit penalty) in m for optimisation `kind`."""
+    am_pen = 0.0
+    if kind >= 2:
+        outside = 100 * abs(angular_momentum - recorded_am) / abs(recorded_am)
+        am_pen = AM_PENALTY_M_PER_PCT * max(0.0, outside - AM_TOLERANCE_PCT)
+    lim_pen = 0.0
+    if kind >= 3:
+        lim_pen = LIMIT_PENALTY_M_PER_DEG * (max(0.0, knee_flight_deg - LIMITS_DEG["knee"])
+                                             + max(0.0, ankle_flight_deg - LIMITS_DEG["ankle"]))
+    return am_pen, lim_pen
+
+
+class MatchedModel:
+    """The matched simulator, built lazily (also inside each pool worker)."""
+
+    def __init__(self, match_summary_path, step_s: float | None = None):
+        summary = json.loads(Path(match_summary_path).read_text())
+        self.summary_path = str(match_summary_path)
+        self.recording = summary["recording"]
+        self.factors = tuple(summary["stiffness_factors"].values())
+        self.match_parameters = np.array(list(summary["parameters"].values())[:55])
+        self._match = (MatchObjective(self.recording) if step_s is None
+                       else MatchObjective(self.recording, step_s=step_s))
+        self._ready = False
+
+    def __getstate__(self):
+        return {**self.__dict__, "_ready": False}
+
+    @property
+    def simulator(self):
+        sim, _, _, base = self._match.build()
+        if not self._ready:
+            for slot, f in zip(STIFFNESS_SLOTS, self.factors, strict=True):
+                sim.model.contact[slot] = base[slot] * f
+            self._ready = True
+        return sim
+
+    @property
+    def recorded_angular_momentum(self) -> float:
+        return self._match.target.angular_momentum_kg_m2_s
+
+    def outcome(self, x, kind: int) -> Outcome:
+        result = self.simulator.run(np.asarray(x, dtype=np.float64), keep_histories=False)
+        if not result.ok:
+            nan = float("nan")
+            return Outcome(False, result.status, FAILED, nan, nan, nan, nan, nan, nan, 0.0,
+                           0.0, result.contact_time_s)
+        am_pen, lim_pen = penalties_m(kind, result.angular_momentum_kg_m2_s,
+                                      self.recorded_angular_momentum,
+                                      result.knee_flight_max_deg, result.ankle_flight_max_deg)
+        return Outcome(True, result.status, result.peak_height_m - am_pen - lim_pen,
+                       result.peak_height_m, result.angular_momentum_kg_m2_s,
+                       result.knee_takeoff_deg, result.knee_flight_max_deg,
+                       result.ankle_takeoff_deg, result.ankle_flight_max_deg, am_pen, lim_pen,
+                       result.contact_time_s)
+
+
+class StudyScore:
+    """f(x) for Opt 1-3 (picklable for the pool)."""
+
+    def __init__(self, model: MatchedModel, kind: int):
+        if kind not in (1, 2, 3):
+            raise ValueError("StudyScore is Opt 1, 2 or 3; Opt 4 is RobustEvaluator")
+        self.model = model
+        self.kind = kind
+
+    def __call__(self, x) -> float:
+        return self.model.outcome(x, self.kind).score_m
+
+
+def perturbed(x: np.ndarray) -> list[np.ndarray]:
+    return [shift_onsets(x, shifts) for _, shifts in PERTURBATIONS]
+
+
+class RobustEvaluator(Evaluator):
+    """Opt 4: each point's score is the mean Opt 3 score of its four perturbations, the four
+    simulations evaluated side by side on the inner evaluator's workers."""
+
+    workers = 1  # one point at a time: its four simulations already fill both cores
+
+    def __init__(self, inner: Evaluator):
+        self.inner = inner
+
+    def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(X)
+        stacked = np.array([p for x in X for p in perturbed(x)])
+        scores = self.inner.evaluate_batch(stacked).reshape(len(X), len(PERTURBATIONS))
+        return scores.mean(axis=1)
+
+    def close(self) -> None:
+        self.inner.close()

@@ -1,0 +1,152 @@
+"""The study report: tables, onset sensitivity, figures and the paper's pattern, checked."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from highjump.activation import activation_profiles, shift_onsets
+from highjump.studies.objectives import MatchedModel
+from highjump.studies.tables import _study_x, markdown, write_tables
+from highjump.torque_generators import GENERATOR_NAMES
+
+SHIFT_S = 0.005
+
+
+def sensitivity(model: MatchedModel, x: np.ndarray) -> list[dict]:
+    """Each generator's onset shifted by +-5 ms from x: change of the Opt 3 score."""
+    base = model.outcome(x, 3)
+    rows = []
+    for name in GENERATOR_NAMES:
+        changes = []
+        for shift in (+SHIFT_S, -SHIFT_S):
+            o = model.outcome(shift_onsets(x, {name: shift}), 3)
+            changes.append((o.score_m - base.score_m, o.peak_height_m - base.peak_height_m,
+                            o.angular_momentum_kg_m2_s - base.angular_momentum_kg_m2_s))
+        c = np.array(changes)
+        rows.append({"generator": name,
+                     "score_change_plus_5ms_m": c[0, 0], "score_change_minus_5ms_m": c[1, 0],
+                     "mean_abs_score_change_m": float(np.mean(np.abs(c[:, 0]))),
+                     "mean_abs_peak_height_change_m": float(np.mean(np.abs(c[:, 1]))),
+                     "mean_abs_angular_momentum_change_kg_m2_s": float(np.mean(np.abs(c[:, 2])))})
+    return sorted(rows, key=lambda r: -r["mean_abs_score_change_m"])
+
+
+def _figure4(results: Path, xs: dict, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.linspace(0.0, 0.25, 251)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.5), sharey=True)
+    for ax, kind in zip(axes, (1, 3, 4), strict=True):
+        prof = activation_profiles(xs[kind], t)
+        ax.plot(t, prof[:, GENERATOR_NAMES.index("knee_extensor")], label="knee extensor")
+        ax.plot(t, prof[:, GENERATOR_NAMES.index("knee_flexor")], "--", label="knee flexor")
+        ax.set_title(f"Opt {kind}")
+        ax.set_xlabel("time (s)")
+    axes[0].set_ylabel("activation")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def pattern_checks(t2: list[dict], t3: list[dict], h_rec: float) -> list[tuple[str, bool, str]]:
+    rows = {r["row"]: r for r in t2}
+    h = [rows[f"Opt {k}"]["peak_height_m"] for k in (1, 2, 3, 4)]
+    checks = [("peak height Opt 1 > Opt 2 > Opt 3 > Opt 4", h[0] > h[1] > h[2] > h[3],
+               " > ".join(f"{v:.2f}" for v in h) + " m (paper 2.37 > 2.21 > 2.14 > 1.99)")]
+    am1 = rows["Opt 1"]["angular_momentum_kg_m2_s"]
+    checks.append(("Opt 1 angular momentum well above the recording's", am1 > 1.5 * h_rec,
+                   f"{am1:.1f} vs {h_rec:.1f} kg m^2/s (paper 55.0 vs 23.4)"))
+    o2 = rows["Opt 2"]
+    broke = any(c in o2["violations"] for c in ("knee_flight_deg", "ankle_flight_deg"))
+    checks.append(("Opt 2 breaks the anatomical limits in flight", broke,
+                   f"knee {o2['knee_flight_deg']:.0f}, ankle {o2['ankle_flight_deg']:.0f} deg "
+                   f"(paper 427, 777)"))
+    p3 = [r for r in t3 if r["row"].startswith("Opt 3 ") and not r["row"].endswith("none")]
+    p4 = [r for r in t3 if r["row"].startswith("Opt 4 ") and not r["row"].endswith("none")]
+    n3 = sum(bool(r["violations"]) for r in p3)
+    n4 = sum(bool(r["violations"]) for r in p4)
+    checks.append(("Opt 3's +-5 ms perturbations break constraints, Opt 4's do not",
+                   n3 > 0 and n4 == 0,
+                   f"{n3} of 4 Opt 3 perturbations and {n4} of 4 Opt 4 perturbations violate "
+                   f"(paper 4 and 0)"))
+    m = rows["Match"]["peak_height_m"]
+    checks.append(("Opt 4 close to the match", abs(h[3] - m) <= 0.05,
+                   f"{h[3]:.2f} vs {m:.2f} m (paper 1.99 vs 1.99)"))
+    return checks
+
+
+def write_report(results="results") -> Path:
+    from highjump.figures import plot_takeoff
+    from highjump.plots import plot_activation_profiles
+
+    results = Path(results)
+    tables = write_tables(results)
+    model = MatchedModel(results / "match" / "summary.json")
+    xs = {k: _study_x(results, k) for k in (1, 2, 3, 4)}
+    figs = results / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    plot_activation_profiles(xs[4], figs / "figure3_opt4_activations.png",
+                             title="Figure 3: activation profiles of the robust optimisation")
+    _figure4(results, xs, figs / "figure4_knee_activations.png")
+    sim = model.simulator
+    for k in (1, 2, 3, 4):
+        plot_takeoff(sim, sim.run(xs[k]), figs / f"opt{k}_takeoff.png")
+    plot_takeoff(sim, sim.run(model.match_parameters), figs / "match_takeoff.png")
+    sens = sensitivity(model, xs[3])
+    with open(results / "tables" / "sensitivity.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(sens[0]))
+        w.writeheader()
+        w.writerows(sens)
+    h_rec = tables["recorded_angular_momentum_kg_m2_s"]
+    checks = pattern_checks(tables["table2"], tables["table3"], h_rec)
+    studies = {k: json.loads((results / "studies" / f"opt{k}" / "summary.json").read_text())
+               for k in (1, 2, 3, 4)}
+    match = json.loads((results / "match" / "summary.json").read_text())
+    lines = [
+        "# highjump study report", "",
+        "Recording: **SYNTHETIC** (made by the project's reference model; see "
+        "highjump/data/recordings). Athlete: synthetic elite male (estimates).", "",
+        f"Matching simulation: difference score {match['score_pct']:.1f} % (paper 7.8 %), "
+        f"peak height {match['peak_height_m']:.3f} m vs recorded "
+        f"{match['recorded_peak_height_m']:.3f} m; {match['evaluations']} simulations.", "",
+        markdown(tables["table2"], "Table 2. The matching simulation and the four "
+                 "optimisations"),
+        markdown(tables["table3"], "Table 3. Effect of +-5 ms onset perturbations on "
+                 "optimisations 3 and 4"),
+        "## The paper's pattern", "",
+        *[f"- {'yes' if ok else '**no**'}: {name}: {detail}" for name, ok, detail in checks],
+        "", "## Optimisation runs", "",
+        "| | budget | simulations | minutes | repeat spread of peak height [m] |",
+        "|---|---|---|---|---|",
+        *[f"| Opt {k} | {s['budget']} | {s['simulations']} | {s['minutes']:.1f} | "
+          f"{s['repeat_spread_peak_height_m']:.3f} |" for k, s in studies.items()],
+        "", "## Onset sensitivity (from Opt 3, +-5 ms per generator)", "",
+        "| generator | mean abs score change [m] | mean abs peak height change [m] | "
+        "mean abs angular momentum change [kg m^2/s] |", "|---|---|---|---|",
+        *[f"| {r['generator']} | {r['mean_abs_score_change_m']:.3f} | "
+          f"{r['mean_abs_peak_height_change_m']:.3f} | "
+          f"{r['mean_abs_angular_momentum_change_kg_m2_s']:.2f} |" for r in sens],
+        "", "The paper found the knee and hip extensors most sensitive; here the top two are "
+        f"{sens[0]['generator']} and {sens[1]['generator']}.", "",
+        "## Figures", "",
+        "![Figure 3](figures/figure3_opt4_activations.png)", "",
+        "![Figure 4](figures/figure4_knee_activations.png)", "",
+        *[f"![Opt {k}](figures/opt{k}_takeoff.png)" for k in (1, 2, 3, 4)],
+        "", "![Match](figures/match_takeoff.png)", "",
+    ]
+    path = results / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+if __name__ == "__main__":
+    print(write_report())

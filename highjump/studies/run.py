@@ -1,0 +1,120 @@
+"""`make optimise-N`: the paper's optimisation N, with two independent repeats.
+
+Opt 1 starts from the match, each next one from the previous solution (as the paper). The
+two repeats start elsewhere (the match, or the starting guess for Opt 1) and sweep the
+parameters in another order (reversed; a seeded permutation), and their spread is reported.
+Each run checkpoints to its own file, so `--resume` continues an interrupted study.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from highjump.activation import (
+    ACTIVATION_PARAMETER_NAMES,
+    LOWER_BOUNDS,
+    STARTING_GUESS_PATH,
+    UPPER_BOUNDS,
+    load_activations,
+    save_activations,
+)
+from highjump.optimise import BUDGETS, PoolEvaluator, SerialEvaluator, anneal
+from highjump.studies.objectives import MatchedModel, RobustEvaluator, StudyScore, perturbed
+
+RESULTS = Path("results")
+# Initial temperature in metres of objective: a trial 1 cm worse is first accepted with
+# probability exp(-0.01 / T0) = 0.6.
+T0_M = 0.02
+DESCRIPTIONS = {1: "no constraints", 2: "angular momentum constraint",
+                3: "angular momentum and anatomical constraints",
+                4: "as Opt 3, robust to +-5 ms knee and hip extensor onset shifts"}
+
+
+def study_dir(kind: int, results=RESULTS) -> Path:
+    return Path(results) / "studies" / f"opt{kind}"
+
+
+def make_evaluator(model: MatchedModel, kind: int, workers: int):
+    score = StudyScore(model, min(kind, 3))
+    inner = PoolEvaluator(score, workers=workers) if workers > 1 else SerialEvaluator(score)
+    return RobustEvaluator(inner) if kind == 4 else inner
+
+
+def evaluate_point(model: MatchedModel, kind: int, x: np.ndarray) -> dict:
+    """The nominal outcome and, for Opt 4, the perturbed ones."""
+    nominal = model.outcome(x, min(kind, 3))
+    out = {"nominal": asdict(nominal)}
+    if kind == 4:
+        outs = [model.outcome(p, 3) for p in perturbed(x)]
+        out["perturbed_mean_score_m"] = float(np.mean([o.score_m for o in outs]))
+    return out
+
+
+def _start_points(kind: int, model: MatchedModel, results) -> list[tuple[str, np.ndarray]]:
+    match_x = model.match_parameters
+    if kind == 1:
+        main = match_x
+        other = load_activations(STARTING_GUESS_PATH)
+    else:
+        prev = json.loads((study_dir(kind - 1, results) / "summary.json").read_text())
+        main = np.array([prev["parameters"][n] for n in ACTIVATION_PARAMETER_NAMES])
+        other = match_x
+    return [("main", main), ("repeat_a", other), ("repeat_b", main)]
+
+
+def run_study(kind: int, match_summary="results/match/summary.json", budget="quick", seed=0,
+              workers=2, resume=False, results=RESULTS, progress=True,
+              repeat_evaluations: int | None = None, evaluations: int | None = None) -> dict:
+    out = study_dir(kind, results)
+    out.mkdir(parents=True, exist_ok=True)
+    model = MatchedModel(match_summary)
+    n = len(ACTIVATION_PARAMETER_NAMES)
+    orders = {"main": None, "repeat_a": np.arange(n)[::-1].copy(),
+              "repeat_b": np.random.default_rng(1000 + kind).permutation(n)}
+    runs = {}
+    began = time.perf_counter()
+    evaluator = make_evaluator(model, kind, workers)
+    try:
+        for k, (name, x0) in enumerate(_start_points(kind, model, results)):
+            overrides = {"maxevl": evaluations} if evaluations else {}
+            if name != "main" and repeat_evaluations:
+                overrides["maxevl"] = repeat_evaluations
+            settings = BUDGETS[budget].settings(n, T0_M, **overrides)
+            x0 = np.clip(x0, LOWER_BOUNDS, UPPER_BOUNDS)
+            t_run = time.perf_counter()
+            res = anneal(evaluator, x0, LOWER_BOUNDS, UPPER_BOUNDS, settings,
+                         seed=seed + k, parameter_order=orders[name],
+                         checkpoint=out / f"{name}.checkpoint.json",
+                         resume=(out / f"{name}.checkpoint.json") if resume else None,
+                         progress=progress, tag=f"opt{kind}:{name}")
+            runs[name] = {"objective_m": res.f, "evaluations": res.nfev,
+                          "simulations": res.nfev * (4 if kind == 4 else 1),
+                          "termination": res.termination,
+                          "minutes": (time.perf_counter() - t_run) / 60.0,
+                          "x": res.x.tolist(), **evaluate_point(model, kind, res.x)}
+    finally:
+        evaluator.close()
+    best = max(runs, key=lambda r: runs[r]["objective_m"])
+    x_best = np.array(runs[best]["x"])
+    heights = [r["nominal"]["peak_height_m"] for r in runs.values()]
+    summary = {
+        "optimisation": kind, "description": DESCRIPTIONS[kind], "budget": budget,
+        "seed": seed, "match_summary": str(match_summary), "best_run": best,
+        "objective_m": runs[best]["objective_m"], **runs[best]["nominal"],
+        "parameters": dict(zip(ACTIVATION_PARAMETER_NAMES, map(float, x_best), strict=True)),
+        "repeat_spread_peak_height_m": float(max(heights) - min(heights)),
+        "evaluations": sum(r["evaluations"] for r in runs.values()),
+        "simulations": sum(r["simulations"] for r in runs.values()),
+        "minutes": (time.perf_counter() - began) / 60.0,
+        "runs": {k: {kk: vv for kk, vv in v.items() if kk != "x"} for k, v in runs.items()},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    save_activations(out / "activations.toml", x_best,
+                     note=f"optimisation {kind} ({DESCRIPTIONS[kind]})",
+                     source=f"highjump.studies, budget {budget}, seed {seed}")
+    return summary

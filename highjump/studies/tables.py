@@ -1,0 +1,115 @@
+"""`make tables`: the paper's Tables 2 and 3 filled with our results, beside the paper's.
+
+Each cell reads "ours (paper)"; a star marks a constraint violation (angular momentum outside
++-10 % of the recording's, knee above 180 deg, ankle above 160 deg). Markdown and CSV.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from highjump.activation import ACTIVATION_PARAMETER_NAMES
+from highjump.studies.objectives import PERTURBATIONS, MatchedModel, Outcome, perturbed
+
+PAPER = Path(__file__).resolve().parent.parent / "data" / "paper_tables.toml"
+COLUMNS = ("peak_height_m", "angular_momentum_kg_m2_s", "knee_takeoff_deg", "knee_flight_deg",
+           "ankle_takeoff_deg", "ankle_flight_deg")
+HEADERS = ("peak height [m]", "angular momentum [kg m^2/s]", "knee angle at TO [deg]",
+           "knee angle in flight [deg]", "ankle angle at TO [deg]",
+           "ankle angle in flight [deg]")
+_VIOLATION_KEY = {"angular_momentum_kg_m2_s": "angular_momentum",
+                  "knee_takeoff_deg": "knee_takeoff", "knee_flight_deg": "knee_flight",
+                  "ankle_takeoff_deg": "ankle_takeoff", "ankle_flight_deg": "ankle_flight"}
+
+
+def _values(o: Outcome) -> dict:
+    return {"peak_height_m": o.peak_height_m,
+            "angular_momentum_kg_m2_s": o.angular_momentum_kg_m2_s,
+            "knee_takeoff_deg": o.knee_takeoff_deg, "knee_flight_deg": o.knee_flight_deg,
+            "ankle_takeoff_deg": o.ankle_takeoff_deg, "ankle_flight_deg": o.ankle_flight_deg}
+
+
+def _row(label: str, o: Outcome, recorded_am: float, paper: dict) -> dict:
+    v = o.violations(recorded_am)
+    ours = _values(o)
+    return {"row": label, "ok": o.ok,
+            **{c: ours[c] for c in COLUMNS},
+            **{f"paper_{c}": p for c, p in zip(COLUMNS, paper["values"], strict=True)},
+            "violations": [c for c in COLUMNS if v.get(_VIOLATION_KEY.get(c, ""), False)],
+            "paper_violations": list(paper["violations"])}
+
+
+def _study_x(results: Path, kind: int) -> np.ndarray:
+    s = json.loads((results / "studies" / f"opt{kind}" / "summary.json").read_text())
+    return np.array([s["parameters"][n] for n in ACTIVATION_PARAMETER_NAMES])
+
+
+def build_tables(results="results", match_summary=None) -> dict:
+    results = Path(results)
+    paper = tomllib.loads(PAPER.read_text())
+    model = MatchedModel(match_summary or results / "match" / "summary.json")
+    h_rec = model.recorded_angular_momentum
+    table2 = [_row("Match", model.outcome(model.match_parameters, 3), h_rec,
+                   paper["table2"]["match"])]
+    xs = {}
+    for kind in (1, 2, 3, 4):
+        xs[kind] = _study_x(results, kind)
+        table2.append(_row(f"Opt {kind}", model.outcome(xs[kind], 3), h_rec,
+                           paper["table2"][f"opt{kind}"]))
+    table3 = []
+    for kind in (3, 4):
+        for (label, _), x in zip(PERTURBATIONS, perturbed(xs[kind]), strict=True):
+            table3.append(_row(f"Opt {kind} {label}", model.outcome(x, 3), h_rec,
+                               paper["table3"][f"opt{kind}"][label]))
+        table3.append(_row(f"Opt {kind} none", model.outcome(xs[kind], 3), h_rec,
+                           paper["table3"][f"opt{kind}"]["none"]))
+    return {"table2": table2, "table3": table3, "recorded_angular_momentum_kg_m2_s": h_rec}
+
+
+def _cell(row: dict, col: str) -> str:
+    fmt = "{:.2f}" if col == "peak_height_m" else "{:.1f}" if col.startswith("angular") \
+        else "{:.0f}"
+    ours = "failed" if not row["ok"] else fmt.format(row[col])
+    ours += "*" if col in row["violations"] else ""
+    paper = fmt.format(row[f"paper_{col}"]) + ("*" if col in row["paper_violations"] else "")
+    return f"{ours} ({paper})"
+
+
+def markdown(rows: list[dict], title: str) -> str:
+    lines = [f"**{title}** (ours, paper in brackets; * = constraint violation)", "",
+             "| | " + " | ".join(HEADERS) + " |", "|---" * (len(HEADERS) + 1) + "|"]
+    for row in rows:
+        lines.append(f"| {row['row']} | " + " | ".join(_cell(row, c) for c in COLUMNS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    fields = ["row", *COLUMNS, *(f"paper_{c}" for c in COLUMNS), "violations",
+              "paper_violations"]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+        w.writeheader()
+        for row in rows:
+            w.writerow({**row, "violations": ";".join(row["violations"]),
+                        "paper_violations": ";".join(row["paper_violations"])})
+
+
+def write_tables(results="results") -> dict:
+    results = Path(results)
+    tables = build_tables(results)
+    out = results / "tables"
+    out.mkdir(parents=True, exist_ok=True)
+    md = (markdown(tables["table2"], "Table 2. The matching simulation and the four "
+                   "optimisations") + "\n" +
+          markdown(tables["table3"], "Table 3. Effect of +-5 ms onset perturbations on "
+                   "optimisations 3 and 4"))
+    (out / "tables.md").write_text(md)
+    write_csv(tables["table2"], out / "table2.csv")
+    write_csv(tables["table3"], out / "table3.csv")
+    (out / "tables.json").write_text(json.dumps(tables, indent=1))
+    return tables

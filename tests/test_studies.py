@@ -1,0 +1,86 @@
+"""The four optimisations: the paper's penalty arithmetic, the robust score, a short run."""
+
+import json
+
+import numpy as np
+import pytest
+
+from highjump.activation import ACTIVATION_PARAMETER_NAMES, parameter_index
+from highjump.match.run import DEFAULT_RECORDING, start_point
+from highjump.optimise import SerialEvaluator
+from highjump.studies.objectives import (
+    PERTURBATIONS,
+    MatchedModel,
+    RobustEvaluator,
+    penalties_m,
+    perturbed,
+)
+
+
+def test_angular_momentum_penalty_is_the_papers():
+    # 10 % free, then 0.05 m per 1 %: the paper's Opt 1 (55.0 vs 23.4) is 125 % outside
+    am, lim = penalties_m(2, 55.0, 23.4, 255.0, 246.0)
+    assert am == pytest.approx(0.05 * (100 * 31.6 / 23.4 - 10), rel=1e-12)
+    assert lim == 0.0  # Opt 2 has no joint-limit penalty
+    assert penalties_m(2, 24.9, 23.4, 0, 0) == (0.0, 0.0)  # Opt 2 inside +-10 %
+    assert penalties_m(1, 55.0, 23.4, 255.0, 246.0) == (0.0, 0.0)
+
+
+def test_joint_limit_penalty_is_the_papers():
+    # 0.01 m per degree beyond 180 (knee) and 160 (ankle); Opt 2's flight values
+    am, lim = penalties_m(3, 24.9, 23.4, 427.0, 777.0)
+    assert am == 0.0
+    assert lim == pytest.approx(0.01 * ((427 - 180) + (777 - 160)), rel=1e-12)
+    assert penalties_m(3, 25.2, 23.4, 179.0, 149.0) == (0.0, 0.0)  # Opt 3 inside
+
+
+def test_perturbations_shift_only_knee_and_hip_extensor_onsets():
+    x = start_point()[:55]
+    knee, hip = parameter_index("knee_extensor.onset_s"), parameter_index("hip_extensor.onset_s")
+    shifted = perturbed(x)
+    assert [label for label, _ in PERTURBATIONS] == ["knee +5", "knee -5", "hip +5", "hip -5"]
+    for p, (i, d) in zip(shifted, ((knee, 0.005), (knee, -0.005), (hip, 0.005),
+                                   (hip, -0.005)), strict=True):
+        diff = p - x
+        assert diff[i] == pytest.approx(d, abs=1e-15)
+        assert np.count_nonzero(diff) == 1  # ramp times and everything else kept
+
+
+def test_robust_score_is_the_mean_of_the_four_perturbed():
+    seen = []
+
+    def f(x):
+        seen.append(x.copy())
+        return float(x[parameter_index("knee_extensor.onset_s")]
+                     + 10 * x[parameter_index("hip_extensor.onset_s")])
+
+    x = start_point()[:55]
+    value = RobustEvaluator(SerialEvaluator(f)).evaluate_batch(x[None, :])[0]
+    assert len(seen) == 4
+    assert value == pytest.approx(np.mean([f(p) for p in perturbed(x)]), rel=1e-12)
+
+
+@pytest.fixture()
+def match_summary(tmp_path):
+    x = start_point()
+    path = tmp_path / "match" / "summary.json"
+    path.parent.mkdir()
+    path.write_text(json.dumps({
+        "recording": str(DEFAULT_RECORDING),
+        "stiffness_factors": {"heel": 1.0, "toe": 1.0, "horizontal": 1.0},
+        "parameters": dict(zip([*ACTIVATION_PARAMETER_NAMES, "a", "b", "c"], x.tolist(),
+                               strict=True))}))
+    return path
+
+
+def test_short_study_improves_on_its_start_and_reports(match_summary, tmp_path):
+    from highjump.studies.run import run_study
+
+    model = MatchedModel(match_summary)
+    start = model.outcome(model.match_parameters, 1).score_m
+    s = run_study(1, match_summary=match_summary, results=tmp_path, workers=1,
+                  progress=False, evaluations=300)
+    assert s["objective_m"] >= start
+    assert s["evaluations"] == 900 and set(s["runs"]) == {"main", "repeat_a", "repeat_b"}
+    assert s["repeat_spread_peak_height_m"] >= 0.0
+    assert (tmp_path / "studies" / "opt1" / "activations.toml").exists()
