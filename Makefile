@@ -54,7 +54,7 @@ clean:
 	rm -rf $(VENV) results .pytest_cache
 
 convergence: $(STAMP)
-	$(PY) -m bench.step_convergence
+	$(PY) -m bench.step_convergence $(ARGS)
 
 figures: $(STAMP)
 	$(VENV)/bin/highjump figure1 --out docs/figure1.png

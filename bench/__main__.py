@@ -15,7 +15,7 @@ import time
 import numpy as np
 from numba import njit
 
-from highjump.activation import STARTING_GUESS_PATH, load_activations
+from highjump.activation import LOWER_BOUNDS, STARTING_GUESS_PATH, UPPER_BOUNDS, load_activations
 from highjump.api import load_simulator
 from highjump.dynamics import N_STATE, rhs
 from highjump.generated import full as eom
@@ -42,6 +42,24 @@ def _solve_loop_lapack(n, M, F, x, scratch):
         x[:] = np.linalg.solve(scratch, F)
 
 
+def _pool_throughput(matched, controls, repeats) -> dict:
+    """Whole simulations per second: a batch of 200 perturbed points, 1 process vs 2."""
+    from highjump.optimise import PoolEvaluator, SerialEvaluator
+    from highjump.studies.objectives import StudyScore
+
+    rng = np.random.default_rng(0)
+    batch = np.clip(controls + rng.normal(0, 0.01, (200, controls.size)), LOWER_BOUNDS,
+                    UPPER_BOUNDS)
+    score = StudyScore(matched, 1)
+    out = {}
+    for name, ev in (("serial", SerialEvaluator(score)), ("pool", PoolEvaluator(score, 2))):
+        with ev:
+            ev.evaluate_batch(batch[:4])
+            out[f"{name}_simulations_per_s"] = len(batch) / _median_time(
+                lambda ev=ev: ev.evaluate_batch(batch), max(3, repeats // 2))
+    return out
+
+
 def _median_time(fn, repeats):
     times = []
     for _ in range(repeats):
@@ -55,10 +73,22 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", help="also write the figures to this JSON file")
+    parser.add_argument("--match", default="results/match/summary.json",
+                        help="time the matched model of this match summary when it exists "
+                        "(a full-length takeoff); otherwise the starting guess from Table 1")
     args = parser.parse_args(argv)
 
-    sim = load_simulator()
-    controls = load_activations(STARTING_GUESS_PATH)
+    from pathlib import Path
+
+    if Path(args.match).exists():
+        from highjump.studies.objectives import MatchedModel
+
+        matched = MatchedModel(args.match)
+        sim, controls, label = matched.simulator, matched.match_parameters, "matched model"
+    else:
+        matched = None
+        sim, controls = load_simulator(), load_activations(STARTING_GUESS_PATH)
+        label = "starting guess"
     y0 = sim.initial_state(controls)
     dy = np.zeros(N_STATE)
     model = sim.model.packed()
@@ -87,6 +117,7 @@ def main(argv=None) -> None:
                                   for _ in range(n_sims)], args.repeats) / n_sims
     result = sim.run(controls, keep_histories=False)
     steps = round(result.contact_time_s / sim.step_s)
+    pool = _pool_throughput(matched, controls, args.repeats) if matched else None
     figures = {
         "step_s": sim.step_s,
         "rhs_us": t_rhs * 1e6,
@@ -97,6 +128,7 @@ def main(argv=None) -> None:
         "solve_cholesky_us": timings["cholesky"] * 1e6,
         "solve_lapack_us": timings["lapack"] * 1e6,
     }
+    print(f"takeoff                    {label}, {result.contact_time_s:.3f} s contact")
     print(f"integration step           {sim.step_s * 1e3:.3f} ms ({steps} steps to takeoff)")
     print(f"right-hand side            {t_rhs * 1e6:.2f} us per evaluation (median of "
           f"{args.repeats})")
@@ -106,6 +138,11 @@ def main(argv=None) -> None:
           f"numpy.linalg.solve {timings['lapack'] * 1e6:.2f} us "
           f"(x{timings['lapack'] / timings['cholesky']:.1f})")
     print(f"RHS share of a simulation  {figures['rhs_share_of_simulation']:.0%}")
+    if pool:
+        figures.update(pool)
+        print(f"two workers (pool)         {pool['pool_simulations_per_s']:.0f} simulations/s "
+              f"vs {pool['serial_simulations_per_s']:.0f} in one process "
+              f"(x{pool['pool_simulations_per_s'] / pool['serial_simulations_per_s']:.2f})")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(figures, fh, indent=1)

@@ -132,8 +132,8 @@ class Contact:
     heel_vertical_stiffness_n_m: float
     toe_vertical_stiffness_n_m: float
     vertical_damping_n_s_m2: float
-    horizontal_stiffness_1_m: float
-    horizontal_damping_s_m: float
+    horizontal_stiffness_n_m: float
+    horizontal_damping_n_s_m: float
     friction_coefficient: float
     source: str
 
@@ -254,8 +254,8 @@ _CONTACT_KEYS = (
     _num("heel_vertical_stiffness", "n_m", "positive", "N/m"),
     _num("toe_vertical_stiffness", "n_m", "positive", "N/m"),
     _num("vertical_damping", "n_s_m2", "nonnegative"),
-    _num("horizontal_stiffness", "1_m", "positive"),
-    _num("horizontal_damping", "s_m", "nonnegative"),
+    _num("horizontal_stiffness", "n_m", "positive", "N/m"),
+    _num("horizontal_damping", "n_s_m", "nonnegative"),
     _num("friction_coefficient", None, "positive"), _SOURCE,
 )
 

@@ -11,13 +11,23 @@ def _simulate(args) -> int:
     from highjump.activation import STARTING_GUESS_PATH, load_activations
     from highjump.api import load_simulator, result_json, write_json
 
-    sim = load_simulator(args.athlete, args.touchdown, step_s=args.step)
-    controls = load_activations(args.activations or STARTING_GUESS_PATH)
+    if args.match:
+        from highjump.studies.objectives import MatchedModel
+
+        matched = MatchedModel(args.match, step_s=args.step)
+        sim = matched.simulator
+        controls = (load_activations(args.activations) if args.activations
+                    else matched.match_parameters)
+        source = args.activations or f"{args.match} (matching simulation)"
+    else:
+        sim = load_simulator(args.athlete, args.touchdown, step_s=args.step)
+        controls = load_activations(args.activations or STARTING_GUESS_PATH)
+        source = args.activations or STARTING_GUESS_PATH
     result = sim.run(controls)
     s = result
     synthetic = " (synthetic athlete)" if getattr(sim.athlete, "synthetic", False) else ""
     print(f"athlete: {sim.athlete.name}{synthetic}")
-    print(f"activations: {args.activations or STARTING_GUESS_PATH}")
+    print(f"activations: {source}")
     print(f"status: {s.status}")
     print(f"contact time: {s.contact_time_s:.4f} s")
     if s.ok:
@@ -28,8 +38,7 @@ def _simulate(args) -> int:
         print(f"ankle at takeoff: {s.ankle_takeoff_deg:.1f} deg "
               f"(max in first 100 ms of flight {s.ankle_flight_max_deg:.1f} deg)")
     if args.out:
-        path = write_json(args.out, result_json(sim, result, {
-            "activations_file": str(args.activations or STARTING_GUESS_PATH)}))
+        path = write_json(args.out, result_json(sim, result, {"activations_file": str(source)}))
         print(f"wrote {path}")
     if args.plot:
         from highjump.figures import plot_takeoff
@@ -128,6 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--touchdown", type=Path, default=None,
                      help="touchdown conditions TOML (default: the paper's Table 1)")
     sim.add_argument("--step", type=float, default=None, help="integration step in s")
+    sim.add_argument("--match", type=Path, help="run the matched model of this match "
+                     "summary.json (its recording's touchdown and elbow/free-knee splines, its "
+                     "stiffness factors and, without --activations, its activations)")
     sim.add_argument("--out", type=Path, help="write the result with time histories as JSON")
     sim.add_argument("--plot", type=Path, help="write a PNG of the takeoff")
     sim.set_defaults(func=_simulate)

@@ -1,15 +1,21 @@
 """Passive force laws evaluated at every right-hand-side call: foot-ground and wobbling masses.
 
-Foot-ground (toe and heel, each while the point is below the ground, y < 0), after the form
-of the Yeadon group's sprint and jump models as implemented in public code (Rottier's
-SprintingModel, literature.md section 3): vertical force from a linear spring with damping
-proportional to penetration depth (Hunt-Crossley with exponent 1, so the force is continuous
-at touchdown and lift-off), horizontal force proportional to the vertical load. Our one
-change is a smooth Coulomb limit (tanh, friction coefficient mu) so that a fast-sliding heel
-at touchdown cannot take more than mu times the load:
+Foot-ground (toe and heel, each while the point is below the ground, y < 0). Vertical, as
+the Yeadon group's sprint and jump models implement it in public code (Rottier's
+SprintingModel, literature.md section 3): a linear spring with damping proportional to the
+penetration depth (Hunt-Crossley with exponent 1, so the force is continuous at touchdown and
+lift-off). Horizontal: a spring-damper on the point's displacement from where it is anchored,
+limited by Coulomb friction (an elasto-plastic friction element: while the spring force would
+exceed mu Fy the anchor is dragged along, so sliding dissipates instead of storing energy):
 
     d  = -y,  Fy = max(0, kv d - cv d y'),
-    Fx = -mu Fy tanh((kh (x - x0) + ch x') / mu),   x0 = where the point touched down.
+    Fx = mu Fy tanh((-kh (x - x0) - ch x') / (mu Fy))   (a smooth clip to +-mu Fy).
+
+We first used the public models' horizontal law, Fx = Fy (-kh (x - x0) - ch x'), a spring
+whose stiffness scales with the vertical load. That is not conservative: stretched while the
+load is low and released while it is high, it returns more energy than it took, and the
+unconstrained optimisation used it (4.1 m peak height from a 16 kN collision on a locked
+knee, +1,100 J of mechanical energy in 25 ms).
 
 Wobbling mass, per axis of its segment's frame (literature.md section 3, Pain & Challis):
     F = -k d - k3 d^3 - c d'
@@ -25,7 +31,7 @@ from numba import njit
 HEEL_KV, TOE_KV, CV, KH, CH, MU = range(6)
 CONTACT_PARAMETERS = (
     "heel_vertical_stiffness_n_m", "toe_vertical_stiffness_n_m", "vertical_damping_n_s_m2",
-    "horizontal_stiffness_1_m", "horizontal_damping_s_m", "friction_coefficient",
+    "horizontal_stiffness_n_m", "horizontal_damping_n_s_m", "friction_coefficient",
 )
 # wobbling parameter slots (one row per wobbling segment)
 WOB_K, WOB_K3, WOB_C = range(3)
@@ -41,8 +47,20 @@ def point_contact(y, x, vx, vy, anchor_x, kv, cv, kh, ch, mu):
     if fy <= 0.0:
         return 0.0, 0.0
     stretch = 0.0 if math.isnan(anchor_x) else x - anchor_x
-    fx = -mu * fy * math.tanh((kh * stretch + ch * vx) / mu)
+    limit = mu * fy
+    fx = limit * math.tanh((-kh * stretch - ch * vx) / limit)  # smooth clip to +-limit
     return fx, fy
+
+
+@njit(cache=True)
+def drag_anchor(x, anchor_x, fy, kh, mu):
+    """Where the anchor must be for the spring force not to exceed the friction limit."""
+    reach = mu * fy / kh
+    if x - anchor_x > reach:
+        return x - reach
+    if anchor_x - x > reach:
+        return x + reach
+    return anchor_x
 
 
 @njit(cache=True)

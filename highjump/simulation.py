@@ -74,6 +74,10 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
             else:
                 anchors[c] = np.nan
         forces.contact_forces(kin, anchors, contact, f)
+        for c in range(2):  # sliding points drag their anchors (friction dissipates)
+            if not math.isnan(anchors[c]) and f[2 * c + 1] > 0.0:
+                anchors[c] = forces.drag_anchor(kin[4 * c], anchors[c], f[2 * c + 1],
+                                                contact[forces.KH], contact[forces.MU])
         # takeoff is toe-off: both points unloaded once the toe has landed (the heel may
         # bounce before the foot is flat), and staying unloaded for `airborne_steps`: a
         # shorter lift (foot-slap chatter) is still contact. Takeoff is dated to the unload.

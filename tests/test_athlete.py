@@ -130,7 +130,7 @@ def test_contact_values(ath):
     c = ath.contact
     assert (c.heel_vertical_stiffness_n_m, c.toe_vertical_stiffness_n_m) == (2.0e5, 3.0e5)
     assert c.vertical_damping_n_s_m2 == 1.0e5
-    assert (c.horizontal_stiffness_1_m, c.horizontal_damping_s_m) == (50.0, 0.5)
+    assert (c.horizontal_stiffness_n_m, c.horizontal_damping_n_s_m) == (1.5e5, 1000.0)
     assert c.friction_coefficient == 1.0
     assert ath.cc_damping_n_m_s_rad == 1.0
 
