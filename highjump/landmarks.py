@@ -18,16 +18,17 @@ LANDMARK_NAMES = (
     "toe", "heel", "ankle", "knee", "hip", "shoulder", "elbow", "wrist", "knuckle", "ear",
     "head_vertex", "free_knee", "free_ankle", "free_toe", "free_heel",
 )
-# segment each landmark belongs to (for processing: which landmarks define which segment)
-SEGMENT_ENDS = {
+# docs/conventions.md: phi_segment is the angle of the vector from the first landmark to the
+# second, anticlockwise from +x (recording processing measures segment angles this way)
+SEGMENT_DIRECTIONS = {
     "foot": ("heel", "toe"),
     "shank": ("ankle", "knee"),
     "thigh": ("knee", "hip"),
     "trunk": ("hip", "shoulder"),
     "upper_arm": ("shoulder", "elbow"),
     "lower_arm": ("elbow", "wrist"),
-    "free_thigh": ("hip", "free_knee"),
-    "free_shank": ("free_knee", "free_ankle"),
+    "free_thigh": ("free_knee", "hip"),
+    "free_shank": ("free_ankle", "free_knee"),
 }
 _GEN = {name: i for i, name in enumerate(eom.LANDMARKS)}
 _SEG = {name: i for i, name in enumerate(eom.SEGMENT_ANGLES)}

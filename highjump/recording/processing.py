@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import PPoly
 
+from highjump.landmarks import SEGMENT_DIRECTIONS
 from highjump.model import GRAVITY_M_S2
 from highjump.prescribed import N_COEFFS, PrescribedMotion
 from highjump.recording.smoothing import (
@@ -44,18 +45,6 @@ from highjump.recording.smoothing import (
 
 TWO_PI = 2.0 * math.pi
 
-# docs/conventions.md: phi_segment is the angle of the vector from the first landmark to the
-# second, anticlockwise from +x
-SEGMENT_DIRECTIONS = {
-    "foot": ("heel", "toe"),
-    "shank": ("ankle", "knee"),
-    "thigh": ("knee", "hip"),
-    "trunk": ("hip", "shoulder"),
-    "upper_arm": ("shoulder", "elbow"),
-    "lower_arm": ("elbow", "wrist"),
-    "free_thigh": ("free_knee", "hip"),
-    "free_shank": ("free_ankle", "free_knee"),
-}
 SEGMENTS = tuple(SEGMENT_DIRECTIONS)
 # the athlete file's anatomical proximal -> distal joints (com_from_proximal_m is measured
 # from the first), and the turn from that direction to anterior (+1 anticlockwise): the limbs
