@@ -38,6 +38,7 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     objective = MatchObjective(recording, athlete)
+    objective.build()  # a bad recording or athlete file fails here, with its message
     x0 = start_point(start)
     settings = BUDGETS[budget].settings(len(x0), T0)
     evaluator = PoolEvaluator(objective, workers=workers) if workers > 1 else \

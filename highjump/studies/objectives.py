@@ -80,11 +80,16 @@ class MatchedModel:
     """The matched simulator, built lazily (also inside each pool worker)."""
 
     def __init__(self, match_summary_path, step_s: float | None = None):
-        summary = json.loads(Path(match_summary_path).read_text())
+        path = Path(match_summary_path)
+        try:
+            summary = json.loads(path.read_text())
+            self.recording = summary["recording"]
+            self.factors = tuple(summary["stiffness_factors"].values())
+            self.match_parameters = np.array(list(summary["parameters"].values())[:55])
+        except (OSError, ValueError, KeyError) as err:
+            raise ValueError(f"{path}: not a readable match summary ({err!r}); run "
+                             f"`make match` first") from err
         self.summary_path = str(match_summary_path)
-        self.recording = summary["recording"]
-        self.factors = tuple(summary["stiffness_factors"].values())
-        self.match_parameters = np.array(list(summary["parameters"].values())[:55])
         self._match = (MatchObjective(self.recording) if step_s is None
                        else MatchObjective(self.recording, step_s=step_s))
         self._ready = False

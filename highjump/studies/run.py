@@ -73,6 +73,7 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     out = study_dir(kind, results)
     out.mkdir(parents=True, exist_ok=True)
     model = MatchedModel(match_summary)
+    _ = model.simulator  # a bad match summary or recording fails here, with its message
     n = len(ACTIVATION_PARAMETER_NAMES)
     orders = {"main": None, "repeat_a": np.arange(n)[::-1].copy(),
               "repeat_b": np.random.default_rng(1000 + kind).permutation(n)}
