@@ -32,9 +32,7 @@ def load_simulator(athlete_path=None, touchdown_path=TABLE1_PATH, step_s=DEFAULT
     if prescribed is None:
         prescribed = interim_motion({j: td[j] for j in ("elbow", "free_knee")},
                                     td["interim_prescribed"])
-    sim = Simulator(build_model(athlete, prescribed, eom), td, step_s=step_s)
-    sim.athlete = athlete
-    return sim
+    return Simulator(build_model(athlete, prescribed, eom), td, step_s=step_s, athlete=athlete)
 
 
 def joint_angle_table(sim: Simulator, time_s: np.ndarray, state: np.ndarray) -> dict:
@@ -73,8 +71,8 @@ def history_columns(sim: Simulator, result: TakeoffResult) -> dict:
 
 def result_json(sim: Simulator, result: TakeoffResult, extra: dict | None = None) -> dict:
     doc = {
-        "athlete": getattr(getattr(sim, "athlete", None), "name", None),
-        "synthetic_athlete": bool(getattr(getattr(sim, "athlete", None), "synthetic", False)),
+        "athlete": getattr(sim.athlete, "name", None),
+        "synthetic_athlete": bool(getattr(sim.athlete, "synthetic", False)),
         "touchdown_source": sim.touchdown.get("source", ""),
         "prescribed_source": sim.model.prescribed.source,
         "step_s": sim.step_s,

@@ -127,8 +127,9 @@ class Simulator:
 
     def __init__(self, model: ModelArrays, touchdown: dict, step_s: float = DEFAULT_STEP_S,
                  max_time_s: float = DEFAULT_MAX_TIME_S,
-                 max_depth_m: float = DEFAULT_MAX_DEPTH_M):
+                 max_depth_m: float = DEFAULT_MAX_DEPTH_M, athlete=None):
         self.model = model
+        self.athlete = athlete  # the Athlete the model was built from (for outputs)
         self.touchdown = touchdown
         self.step_s = step_s
         self.max_depth_m = max_depth_m

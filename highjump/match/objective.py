@@ -82,8 +82,7 @@ class MatchObjective:
                 {"touchdown": flight_touchdown_conditions(processed)}, self.recording_path)
             td["source"] = f"flight frames up to touchdown of {self.recording_path}"
             sim = Simulator(build_model(athlete, processed.prescribed_motion(), eom), td,
-                            step_s=self.step_s)
-            sim.athlete = athlete
+                            step_s=self.step_s, athlete=athlete)
             self._built = (sim, processed, target_from(processed),
                            sim.model.contact.copy())
         return self._built
