@@ -18,14 +18,15 @@ from highjump.activation import activation_levels
 from highjump.dynamics import JOINT_Q, N_AUX, N_GEN, N_STATE, NQ
 from highjump.generated import full as eom
 from highjump.prescribed import evaluate_all
-from highjump.simulation import AIRBORNE_CONFIRM_S, TAKEOFF, _integrate
+from highjump.simulation import AIRBORNE_CONFIRM_S, HEEL_STRIKE_WINDOW_S, TAKEOFF, _integrate
 from highjump.torque_generators import initial_cc_angles
 
 _COM_Y, _COM_VY = eom.BODY_OUTPUTS.index("com_y"), eom.BODY_OUTPUTS.index("com_vy")
 
 
 @njit(parallel=True)
-def peak_heights(qu0, controls, model, heel_x, dt, max_depth, n_steps, airborne, g, out):
+def peak_heights(qu0, controls, model, heel_x, dt, max_depth, n_steps, airborne, window, g,
+                 out):
     """Peak height of each row of `controls` (NaN when the simulation fails)."""
     for i in prange(controls.shape[0]):
         work = (np.zeros((NQ, NQ)), np.zeros(NQ), np.zeros(6), np.zeros(len(eom.INPUTS)),
@@ -51,7 +52,7 @@ def peak_heights(qu0, controls, model, heel_x, dt, max_depth, n_steps, airborne,
         y[2 * NQ:2 * NQ + N_GEN] = cc
         y[2 * NQ + N_GEN:] = act
         status, n = _integrate(y, m, controls[i], dt, max_depth, work, stages, hist_y,
-                               hist_aux, airborne)
+                               hist_aux, airborne, window)
         if status != TAKEOFF:
             out[i] = np.nan
             continue
@@ -94,7 +95,7 @@ def main(argv=None) -> None:
 
     def threads():
         peak_heights(qu0, X, sim.model.packed(), heel[4], sim.step_s, sim.max_depth_m, n_steps,
-                     airborne, sim.model.gravity, out)
+                     airborne, HEEL_STRIKE_WINDOW_S, sim.model.gravity, out)
 
     def serial():
         return [sim.run(x, keep_histories=False).peak_height_m for x in X]

@@ -26,6 +26,8 @@ DEFAULT_MAX_TIME_S = 0.5
 DEFAULT_MAX_DEPTH_M = 0.06
 # the foot must stay off the ground this long for the contact to have ended
 AIRBORNE_CONFIRM_S = 0.01
+# after heel strike the heel may lift off until the toe lands, but only this long
+HEEL_STRIKE_WINDOW_S = 0.04
 FLIGHT_WINDOW_S = 0.1
 
 TAKEOFF, NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP, NO_TAKEOFF = range(5)
@@ -41,7 +43,7 @@ _Q = {name: i for i, name in enumerate(eom.COORDINATES)}
 
 @njit(cache=True)
 def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux,
-               airborne_steps):
+               airborne_steps, heel_window_s):
     """Step until takeoff; returns (status, step index of takeoff or of the failure)."""
     p = model[0]
     contact = model[3]
@@ -78,17 +80,19 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
             if not math.isnan(anchors[c]) and f[2 * c + 1] > 0.0:
                 anchors[c] = forces.drag_anchor(kin[4 * c], anchors[c], f[2 * c + 1],
                                                 contact[forces.KH], contact[forces.MU])
-        # takeoff is toe-off: both points unloaded once the toe has landed (the heel may
-        # bounce before the foot is flat), and staying unloaded for `airborne_steps`: a
-        # shorter lift (foot-slap chatter) is still contact. Takeoff is dated to the unload.
+        # takeoff is toe-off: both points unloaded for `airborne_steps` (a shorter lift,
+        # foot-slap chatter, is still contact), dated to the unload. Before the toe first
+        # lands the heel may lift off (the foot rotating down about the ankle raises it),
+        # but only within HEEL_STRIKE_WINDOW_S: unbounded, an optimiser turned it into a hop.
         if f[1] > 0.0:
             toe_landed = True
         if f[1] > 0.0 or f[3] > 0.0:
             unloaded_at = -1
-        elif toe_landed:
+        else:
             if unloaded_at < 0:
                 unloaded_at = n + 1
-            if n + 1 - unloaded_at >= airborne_steps:
+            if (toe_landed or (n + 1) * dt >= heel_window_s) and \
+                    n + 1 - unloaded_at >= airborne_steps:
                 return TAKEOFF, unloaded_at
     return NO_TAKEOFF, max_steps
 
@@ -152,7 +156,8 @@ class Simulator:
         work = self.work.arrays()
         status, n = _integrate(y, model.packed(), controls, self.step_s, self.max_depth_m,
                                work, self.stages.arrays(), self.hist_y, self.hist_aux,
-                               int(round(AIRBORNE_CONFIRM_S / self.step_s)))
+                               int(round(AIRBORNE_CONFIRM_S / self.step_s)),
+                               HEEL_STRIKE_WINDOW_S)
         y = self.hist_y[n].copy()
         t_end = n * self.step_s
         if status != TAKEOFF:
