@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
-import time
 
 import numpy as np
 from numba import njit
 
+from bench.timing import median_time
 from highjump.activation import LOWER_BOUNDS, STARTING_GUESS_PATH, UPPER_BOUNDS, load_activations
 from highjump.api import load_simulator
 from highjump.dynamics import N_STATE, rhs
@@ -55,18 +54,9 @@ def _pool_throughput(matched, controls, repeats) -> dict:
     for name, ev in (("serial", SerialEvaluator(score)), ("pool", PoolEvaluator(score, 2))):
         with ev:
             ev.evaluate_batch(batch[:4])
-            out[f"{name}_simulations_per_s"] = len(batch) / _median_time(
+            out[f"{name}_simulations_per_s"] = len(batch) / median_time(
                 lambda ev=ev: ev.evaluate_batch(batch), max(3, repeats // 2))
     return out
-
-
-def _median_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main(argv=None) -> None:
@@ -95,7 +85,7 @@ def main(argv=None) -> None:
     work = sim.work.arrays()
     n_rhs = 20000
     _rhs_loop(10, y0.copy(), dy, model, controls, work)
-    t_rhs = _median_time(lambda: _rhs_loop(n_rhs, y0.copy(), dy, model, controls, work),
+    t_rhs = median_time(lambda: _rhs_loop(n_rhs, y0.copy(), dy, model, controls, work),
                          args.repeats) / n_rhs
 
     M = np.zeros_like(sim.work.M)
@@ -108,12 +98,12 @@ def main(argv=None) -> None:
     timings = {}
     for name, loop in (("cholesky", _solve_loop_cholesky), ("lapack", _solve_loop_lapack)):
         loop(10, M, F, x, scratch)
-        timings[name] = _median_time(lambda loop=loop: loop(n_solve, M, F, x, scratch),
+        timings[name] = median_time(lambda loop=loop: loop(n_solve, M, F, x, scratch),
                                      args.repeats) / n_solve
 
     sim.run(controls, keep_histories=False)
     n_sims = 50
-    t_sim = _median_time(lambda: [sim.run(controls, keep_histories=False)
+    t_sim = median_time(lambda: [sim.run(controls, keep_histories=False)
                                   for _ in range(n_sims)], args.repeats) / n_sims
     result = sim.run(controls, keep_histories=False)
     steps = round(result.contact_time_s / sim.step_s)

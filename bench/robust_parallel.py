@@ -8,12 +8,11 @@ the model arrays. Medians of repeats; peak heights must agree to the last bit.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 from numba import njit, prange
 
+from bench.timing import median_time
 from highjump.activation import activation_levels
 from highjump.dynamics import JOINT_Q, N_AUX, N_GEN, N_STATE, NQ
 from highjump.generated import full as eom
@@ -64,15 +63,6 @@ def peak_heights(qu0, controls, model, heel_x, dt, max_depth, n_steps, airborne,
         out[i] = body[_COM_Y] + vy * vy / (2.0 * g)
 
 
-def _median(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
 def main(argv=None) -> None:
     from highjump.optimise import PoolEvaluator
     from highjump.studies.objectives import MatchedModel, StudyScore, perturbed
@@ -103,11 +93,11 @@ def main(argv=None) -> None:
     threads()
     reference = serial()
     assert np.array_equal(out, reference), (out, reference)
-    t_serial = _median(serial, args.repeats)
-    t_threads = _median(threads, args.repeats)
+    t_serial = median_time(serial, args.repeats)
+    t_threads = median_time(threads, args.repeats)
     with PoolEvaluator(StudyScore(model, 1), workers=2) as pool:
         pool.evaluate_batch(X)
-        t_pool = _median(lambda: pool.evaluate_batch(X), args.repeats)
+        t_pool = median_time(lambda: pool.evaluate_batch(X), args.repeats)
     print(f"four simulations: serial {t_serial * 1e3:.2f} ms, two-process pool "
           f"{t_pool * 1e3:.2f} ms (x{t_serial / t_pool:.2f}), Numba prange "
           f"{t_threads * 1e3:.2f} ms (x{t_serial / t_threads:.2f}); peak heights identical")

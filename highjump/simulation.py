@@ -154,7 +154,8 @@ class Simulator:
         # the heel touches down at t = 0
         model.anchors[1] = self._heel_x(y)
         work = self.work.arrays()
-        status, n = _integrate(y, model.packed(), controls, self.step_s, self.max_depth_m,
+        packed = model.packed()
+        status, n = _integrate(y, packed, controls, self.step_s, self.max_depth_m,
                                work, self.stages.arrays(), self.hist_y, self.hist_aux,
                                int(round(AIRBORNE_CONFIRM_S / self.step_s)),
                                HEEL_STRIKE_WINDOW_S)
@@ -165,7 +166,7 @@ class Simulator:
                                  histories=self._histories(n) if keep_histories else {})
         # accelerations and auxiliaries at the takeoff state
         dy = np.zeros(N_STATE)
-        rhs(t_end, y, dy, model.packed(), controls, work)
+        rhs(t_end, y, dy, packed, controls, work)
         self.hist_aux[n] = work[-1]
         r = model.prescribed.at(t_end)
         out = np.zeros(len(eom.BODY_OUTPUTS))

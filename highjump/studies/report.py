@@ -35,7 +35,7 @@ def sensitivity(model: MatchedModel, x: np.ndarray) -> list[dict]:
     return sorted(rows, key=lambda r: -r["mean_abs_score_change_m"])
 
 
-def _figure4(results: Path, xs: dict, path: Path) -> Path:
+def _figure4(xs: dict, path: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -96,7 +96,7 @@ def write_report(results="results") -> Path:
     figs.mkdir(parents=True, exist_ok=True)
     plot_activation_profiles(xs[4], figs / "figure3_opt4_activations.png",
                              title="Figure 3: activation profiles of the robust optimisation")
-    _figure4(results, xs, figs / "figure4_knee_activations.png")
+    _figure4(xs, figs / "figure4_knee_activations.png")
     sim = model.simulator
     for k in (1, 2, 3, 4):
         plot_takeoff(sim, sim.run(xs[k]), figs / f"opt{k}_takeoff.png")
