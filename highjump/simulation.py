@@ -126,6 +126,23 @@ def flight_extrapolated_max(theta, omega, alpha, window=FLIGHT_WINDOW_S) -> floa
     return max(candidates)
 
 
+def takeoff_result(t_end, body, knee, ankle, g, histories=None) -> TakeoffResult:
+    """The result of a takeoff at `t_end` from the body outputs there and the knee and ankle
+    (angle, angular velocity, angular acceleration), in rad."""
+    com_x, com_y, vx, vy, h_z = body[:5]
+    return TakeoffResult(
+        ok=True, status=STATUS[TAKEOFF], contact_time_s=t_end,
+        peak_height_m=float(com_y + max(vy, 0.0) ** 2 / (2 * g)),
+        takeoff_com_m=(float(com_x), float(com_y)),
+        takeoff_com_velocity_m_s=(float(vx), float(vy)),
+        angular_momentum_kg_m2_s=float(-h_z),
+        knee_takeoff_deg=math.degrees(knee[0]),
+        ankle_takeoff_deg=math.degrees(ankle[0]),
+        knee_flight_max_deg=math.degrees(flight_extrapolated_max(*knee)),
+        ankle_flight_max_deg=math.degrees(flight_extrapolated_max(*ankle)),
+        histories=histories or {})
+
+
 class Simulator:
     """Simulate takeoffs of one athlete from one set of touchdown conditions."""
 
@@ -171,22 +188,10 @@ class Simulator:
         r = model.prescribed.at(t_end)
         out = np.zeros(len(eom.BODY_OUTPUTS))
         eom.body_outputs(y[:NQ], y[NQ:2 * NQ], r, model.p, out)
-        com_x, com_y, vx, vy, h_z = out[:5]
-        g = model.gravity
         knee = (y[_Q["theta_knee"]], y[NQ + _Q["theta_knee"]], dy[NQ + _Q["theta_knee"]])
         ankle = (y[_Q["theta_ankle"]], y[NQ + _Q["theta_ankle"]], dy[NQ + _Q["theta_ankle"]])
-        return TakeoffResult(
-            ok=True, status=STATUS[TAKEOFF], contact_time_s=t_end,
-            peak_height_m=float(com_y + max(vy, 0.0) ** 2 / (2 * g)),
-            takeoff_com_m=(float(com_x), float(com_y)),
-            takeoff_com_velocity_m_s=(float(vx), float(vy)),
-            angular_momentum_kg_m2_s=float(-h_z),
-            knee_takeoff_deg=math.degrees(knee[0]),
-            ankle_takeoff_deg=math.degrees(ankle[0]),
-            knee_flight_max_deg=math.degrees(flight_extrapolated_max(*knee)),
-            ankle_flight_max_deg=math.degrees(flight_extrapolated_max(*ankle)),
-            histories=self._histories(n) if keep_histories else {},
-        )
+        return takeoff_result(t_end, out, knee, ankle, model.gravity,
+                              self._histories(n) if keep_histories else {})
 
     def _heel_x(self, y):
         kin = np.zeros(8)

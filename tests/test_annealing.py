@@ -272,3 +272,29 @@ def test_cmaes_reaches_the_optimum_of_a_smooth_function_reproducibly():
     assert set(rec.batches) == {r.extra["popsize"]}  # one batch per generation
     again = cmaes(neg_ellipsoid, np.zeros(n), lb, ub, seed=3, maxevl=6000, progress=False)
     assert again.x.tolist() == r.x.tolist() and again.nfev == r.nfev
+
+
+def test_cmaes_interrupted_and_resumed_ends_where_an_uninterrupted_run_ends(tmp_path):
+    n = 6
+    lb, ub = -np.ones(n), np.ones(n)
+    full = cmaes(neg_ellipsoid, np.zeros(n), lb, ub, seed=5, maxevl=3000, progress=False)
+    calls = {"n": 0}
+
+    def breaks_after_500(x):
+        calls["n"] += 1
+        if calls["n"] == 500:  # mid-generation: that generation is repeated on resume
+            raise KeyboardInterrupt
+        return neg_ellipsoid(x)
+
+    ck = tmp_path / "cma.checkpoint.json"
+    with pytest.raises(OptimisationInterrupted) as info:
+        cmaes(breaks_after_500, np.zeros(n), lb, ub, seed=5, maxevl=3000, progress=False,
+              checkpoint=ck, handle_sigint=False)
+    assert info.value.checkpoint == str(ck) and 0 < info.value.result.nfev < 500
+    resumed = cmaes(neg_ellipsoid, np.zeros(n), lb, ub, seed=5, maxevl=3000, progress=False,
+                    resume=ck)
+    assert resumed.x.tolist() == full.x.tolist() and resumed.f == full.f
+    assert resumed.nfev == full.nfev and len(resumed.history) == len(full.history)
+    with pytest.raises(CheckpointMismatch, match="seed"):
+        cmaes(neg_ellipsoid, np.zeros(n), lb, ub, seed=6, maxevl=3000, progress=False,
+              resume=ck)

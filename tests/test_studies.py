@@ -84,3 +84,36 @@ def test_short_study_improves_on_its_start_and_reports(match_summary, tmp_path):
     assert s["evaluations"] == 900 and set(s["runs"]) == {"main", "repeat_a", "repeat_b"}
     assert s["repeat_spread_peak_height_m"] >= 0.0
     assert (tmp_path / "studies" / "opt1" / "activations.toml").exists()
+
+
+def _points(model, n_random=5):
+    """The match, its four perturbations and random points (some fail: a flagged status)."""
+    from highjump.activation import LOWER_BOUNDS, UPPER_BOUNDS
+
+    x = model.match_parameters
+    rng = np.random.default_rng(7)
+    return np.vstack([x, *perturbed(x), rng.uniform(LOWER_BOUNDS, UPPER_BOUNDS, (n_random, 55))])
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_threaded_takeoffs_are_bit_identical_to_serial_runs(match_summary, threads):
+    model = MatchedModel(match_summary)
+    X = _points(model)
+    serial = [model.outcome(x, 3) for x in X]
+    threaded = model.outcomes(X, 3, threads)
+    for a, b in zip(serial, threaded, strict=True):
+        if a.ok:
+            assert a == b  # every field, to the last bit
+        else:
+            assert (b.ok, b.status, b.contact_time_s) == (False, a.status, a.contact_time_s)
+
+
+def test_threaded_robust_score_equals_the_pool_free_reference(match_summary):
+    from highjump.studies.objectives import StudyScore, ThreadedStudyEvaluator
+
+    model = MatchedModel(match_summary)
+    X = _points(model, n_random=1)[[0, -1]]
+    reference = RobustEvaluator(SerialEvaluator(StudyScore(model, 3))).evaluate_batch(X)
+    threaded = ThreadedStudyEvaluator(model, 4, threads=2)
+    assert threaded.workers == 1  # the annealer sends one point; its four fill the threads
+    assert np.array_equal(threaded.evaluate_batch(X), reference)

@@ -8,15 +8,19 @@ import tempfile
 import time
 from pathlib import Path
 
-FORMAT = "highjump.optimise.anneal"
 VERSION = 1
+
+
+def _format(method: str) -> str:
+    return f"highjump.optimise.{method}"
 
 
 class CheckpointMismatch(ValueError):
     """The checkpoint was written for a different problem or different settings."""
 
 
-def write_checkpoint(path: str | os.PathLike, fingerprint: dict, state: dict) -> None:
+def write_checkpoint(path: str | os.PathLike, fingerprint: dict, state: dict,
+                     method: str = "anneal") -> None:
     """Write ``{fingerprint, state}`` to ``path`` atomically (temp file, fsync, ``os.replace``).
 
     Python's ``json`` writes floats with ``repr``, so they read back bit for bit (infinities
@@ -25,7 +29,7 @@ def write_checkpoint(path: str | os.PathLike, fingerprint: dict, state: dict) ->
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {
-        "format": FORMAT,
+        "format": _format(method),
         "version": VERSION,
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "fingerprint": fingerprint,
@@ -46,7 +50,7 @@ def write_checkpoint(path: str | os.PathLike, fingerprint: dict, state: dict) ->
         raise
 
 
-def read_checkpoint(path: str | os.PathLike, fingerprint: dict) -> dict:
+def read_checkpoint(path: str | os.PathLike, fingerprint: dict, method: str = "anneal") -> dict:
     """The saved state, after checking that its fingerprint equals ``fingerprint``."""
     path = Path(path)
     try:
@@ -55,9 +59,9 @@ def read_checkpoint(path: str | os.PathLike, fingerprint: dict) -> dict:
         raise FileNotFoundError(f"checkpoint {path} does not exist") from None
     except json.JSONDecodeError as exc:
         raise CheckpointMismatch(f"checkpoint {path} is not valid JSON: {exc}") from None
-    if payload.get("format") != FORMAT or payload.get("version") != VERSION:
+    if payload.get("format") != _format(method) or payload.get("version") != VERSION:
         raise CheckpointMismatch(
-            f"{path} is not a {FORMAT} v{VERSION} checkpoint "
+            f"{path} is not a {_format(method)} v{VERSION} checkpoint "
             f"(format={payload.get('format')!r}, version={payload.get('version')!r})"
         )
     saved = payload["fingerprint"]

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from highjump.activation import shift_onsets
+from highjump.batch import BatchSimulator
 from highjump.match.objective import STIFFNESS_SLOTS, MatchObjective
 from highjump.optimise import Evaluator
 
@@ -93,9 +94,10 @@ class MatchedModel:
         self._match = (MatchObjective(self.recording) if step_s is None
                        else MatchObjective(self.recording, step_s=step_s))
         self._ready = False
+        self._batch = None
 
     def __getstate__(self):
-        return {**self.__dict__, "_ready": False}
+        return {**self.__dict__, "_ready": False, "_batch": None}
 
     @property
     def simulator(self):
@@ -112,6 +114,17 @@ class MatchedModel:
 
     def outcome(self, x, kind: int) -> Outcome:
         result = self.simulator.run(np.asarray(x, dtype=np.float64), keep_histories=False)
+        return self.score(result, kind)
+
+    def outcomes(self, X, kind: int, threads: int | None = None) -> list[Outcome]:
+        """The outcomes of the rows of X, simulated side by side on Numba threads."""
+        if self._batch is None:
+            self._batch = BatchSimulator(self.simulator)
+        self._batch.threads = threads
+        return [self.score(r, kind) for r in self._batch.run_many(X)]
+
+    def score(self, result, kind: int) -> Outcome:
+        """A takeoff result scored as optimisation `kind` scores it."""
         if not result.ok:
             nan = float("nan")
             return Outcome(False, result.status, FAILED, nan, nan, nan, nan, nan, nan, 0.0,
@@ -143,9 +156,36 @@ def perturbed(x: np.ndarray) -> list[np.ndarray]:
     return [shift_onsets(x, shifts) for _, shifts in PERTURBATIONS]
 
 
+class ThreadedStudyEvaluator(Evaluator):
+    """Scores a batch of points for optimisation `kind` on Numba threads in this process.
+
+    Opt 1-3: the annealer's speculative batch (one point per thread). Opt 4: one point at a
+    time, its four perturbed simulations side by side, the score their mean Opt 3 score.
+    Thread count does not change any value (each simulation has its own work arrays).
+    """
+
+    def __init__(self, model: MatchedModel, kind: int, threads: int = 2):
+        if kind not in (1, 2, 3, 4):
+            raise ValueError(f"optimisation must be 1, 2, 3 or 4, not {kind!r}")
+        self.model = model
+        self.kind = kind
+        self.threads = threads
+        self.workers = 1 if kind == 4 else threads
+
+    def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(np.asarray(X, dtype=np.float64))
+        if self.kind < 4:
+            outs = self.model.outcomes(X, self.kind, self.threads)
+            return np.array([o.score_m for o in outs])
+        stacked = np.array([p for x in X for p in perturbed(x)])
+        outs = self.model.outcomes(stacked, 3, self.threads)
+        scores = np.array([o.score_m for o in outs]).reshape(len(X), len(PERTURBATIONS))
+        return scores.mean(axis=1)
+
+
 class RobustEvaluator(Evaluator):
-    """Opt 4: each point's score is the mean Opt 3 score of its four perturbations, the four
-    simulations evaluated side by side on the inner evaluator's workers."""
+    """Opt 4 on any evaluator of the Opt 3 score (a pool, or serial): each point's score is
+    the mean of its four perturbations, evaluated side by side on the inner evaluator."""
 
     workers = 1  # one point at a time: its four simulations already fill both cores
 

@@ -23,8 +23,8 @@ from highjump.activation import (
     load_activations,
     save_activations,
 )
-from highjump.optimise import BUDGETS, PoolEvaluator, SerialEvaluator, anneal
-from highjump.studies.objectives import MatchedModel, RobustEvaluator, StudyScore, perturbed
+from highjump.optimise import BUDGETS, anneal
+from highjump.studies.objectives import MatchedModel, ThreadedStudyEvaluator, perturbed
 
 RESULTS = Path("results")
 # Initial temperature in metres of objective: a trial 1 cm worse is first accepted with
@@ -40,9 +40,8 @@ def study_dir(kind: int, results=RESULTS) -> Path:
 
 
 def make_evaluator(model: MatchedModel, kind: int, workers: int):
-    score = StudyScore(model, min(kind, 3))
-    inner = PoolEvaluator(score, workers=workers) if workers > 1 else SerialEvaluator(score)
-    return RobustEvaluator(inner) if kind == 4 else inner
+    """Numba threads in this process (faster than a process pool: bench.robust_parallel)."""
+    return ThreadedStudyEvaluator(model, kind, threads=workers)
 
 
 def evaluate_point(model: MatchedModel, kind: int, x: np.ndarray) -> dict:
