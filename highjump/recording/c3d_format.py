@@ -1,4 +1,4 @@
-"""Recordings in C3D files, read and written with the `c3d` package (py-c3d).
+"""Recordings in C3D files, read with the `c3d` package (py-c3d); written by c3d_write.
 
 Axes. C3D is 3-D; the project's labs use X forward, Y lateral (to the athlete's left),
 Z up, so that (X, Y, Z) is right-handed like the project's (x, y, z). `write_c3d` writes
@@ -25,9 +25,7 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import struct
-import tomllib
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,18 +34,19 @@ import c3d
 import numpy as np
 
 from highjump.landmarks import LANDMARK_NAMES
-from highjump.recording.csv_format import SYNTHETIC_BANNER
+from highjump.recording.marker_map import (
+    WRITE_FORWARD_AXIS,
+    WRITE_UP_AXIS,
+    MarkerMap,
+    load_marker_map,
+    parse_axis,
+)
 from highjump.recording.trial import DEFAULT_MAX_GAP_FRAMES, Recording, RecordingError
 
 FORMAT_VERSION = 1
-WRITE_FORWARD_AXIS = "+X"
-WRITE_UP_AXIS = "+Z"
 FOOT_STRIKE = "Foot Strike"
 FOOT_OFF = "Foot Off"
 _UNIT_TO_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
-_AXIS = re.compile(r"^([+-]?)([XYZ])$")
-_MAX_PARAM_BYTES = 32000  # a parameter's size is stored in an int16
-_MAX_INT16 = 32767
 
 
 # --- the low-level reader ------------------------------------------------------------------
@@ -226,115 +225,6 @@ def read_c3d_points(path) -> C3DPoints:
     )
 
 
-# --- marker maps ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class MarkerMap:
-    """How a lab's C3D file maps onto the model: from a small TOML file.
-
-        [markers]                # model landmark = "lab label"
-        toe = "RTOE"
-        heel = "RHEE"
-        [axes]                   # signed lab axes
-        forward = "+Y"
-        up = "+Z"
-        [events]                 # optional: 0-based indices into the file's frames
-        touchdown_frame = 19
-        takeoff_frame = 46
-        [recording]              # optional
-        name = "trial 3"
-        description = "..."
-        digitising_noise_sigma_m = 0.002
-    """
-
-    path: str
-    markers: dict[str, str]
-    forward: str = WRITE_FORWARD_AXIS
-    up: str = WRITE_UP_AXIS
-    touchdown_frame: int | None = None
-    takeoff_frame: int | None = None
-    name: str | None = None
-    description: str | None = None
-    digitising_noise_sigma_m: float | None = None
-
-
-def _parse_axis(text, where: str) -> tuple[int, float]:
-    m = _AXIS.match(str(text).strip().upper()) if isinstance(text, str) else None
-    if m is None:
-        raise RecordingError(f"{where}: {text!r} is not a signed lab axis (+X, -Y, +Z, ...)")
-    return "XYZ".index(m.group(2)), -1.0 if m.group(1) == "-" else 1.0
-
-
-def _axis_text(text: str) -> str:
-    t = text.strip().upper()
-    return t if t[0] in "+-" else "+" + t
-
-
-def load_marker_map(path) -> MarkerMap:
-    """Load and check a marker-map TOML file."""
-    path = Path(path)
-    src = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise RecordingError(f"{src}: not valid TOML ({exc})") from None
-    unknown = sorted(set(data) - {"markers", "axes", "events", "recording"})
-    if unknown:
-        raise RecordingError(f"{src}: unknown table [{unknown[0]}] (expected [markers], [axes], "
-                             "[events], [recording])")
-    markers = data.get("markers")
-    if not isinstance(markers, dict) or not markers:
-        raise RecordingError(f"{src}: [markers] is missing or empty (landmark = \"lab label\")")
-    seen: dict[str, str] = {}
-    for lm, label in markers.items():
-        if lm not in LANDMARK_NAMES:
-            raise RecordingError(f"{src}: [markers] {lm!r} is not a model landmark (one of "
-                                 f"{', '.join(LANDMARK_NAMES)})")
-        if not isinstance(label, str) or not label.strip():
-            raise RecordingError(f"{src}: [markers] {lm}: the lab label must be a non-empty "
-                                 f"string, got {label!r}")
-        if label.strip() in seen:
-            raise RecordingError(f"{src}: [markers] lab label {label!r} is given for both "
-                                 f"{seen[label.strip()]!r} and {lm!r}")
-        seen[label.strip()] = lm
-    axes = data.get("axes")
-    if not isinstance(axes, dict) or "forward" not in axes or "up" not in axes:
-        raise RecordingError(f"{src}: [axes] needs forward and up (signed lab axes, e.g. "
-                             "forward = \"+Y\", up = \"+Z\")")
-    extra = sorted(set(axes) - {"forward", "up"})
-    if extra:
-        raise RecordingError(f"{src}: [axes] unknown key {extra[0]!r}")
-    fi, _ = _parse_axis(axes["forward"], f"{src}: [axes] forward")
-    ui, _ = _parse_axis(axes["up"], f"{src}: [axes] up")
-    if fi == ui:
-        raise RecordingError(f"{src}: [axes] forward {axes['forward']!r} and up {axes['up']!r} "
-                             "are the same lab axis")
-    events = data.get("events", {})
-    td = events.get("touchdown_frame")
-    to = events.get("takeoff_frame")
-    extra = sorted(set(events) - {"touchdown_frame", "takeoff_frame"})
-    if extra:
-        raise RecordingError(f"{src}: [events] unknown key {extra[0]!r}")
-    if (td is None) != (to is None):
-        raise RecordingError(f"{src}: [events] needs both touchdown_frame and takeoff_frame")
-    for key, v in (("touchdown_frame", td), ("takeoff_frame", to)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
-            raise RecordingError(f"{src}: [events] {key} = {v!r}: expected a frame index >= 0")
-    rec = data.get("recording", {})
-    extra = sorted(set(rec) - {"name", "description", "digitising_noise_sigma_m"})
-    if extra:
-        raise RecordingError(f"{src}: [recording] unknown key {extra[0]!r}")
-    sigma = rec.get("digitising_noise_sigma_m")
-    if sigma is not None and (isinstance(sigma, bool) or not isinstance(sigma, (int, float))):
-        raise RecordingError(f"{src}: [recording] digitising_noise_sigma_m must be a number (m)")
-    return MarkerMap(
-        path=src, markers={lm: label.strip() for lm, label in markers.items()},
-        forward=_axis_text(axes["forward"]), up=_axis_text(axes["up"]),
-        touchdown_frame=td, takeoff_frame=to,
-        name=rec.get("name"), description=rec.get("description"),
-        digitising_noise_sigma_m=None if sigma is None else float(sigma),
-    )
-
-
 # --- reading a recording -------------------------------------------------------------------
 def _file_events(raw: C3DPoints, src: str) -> tuple[int, int]:
     strikes = [e for e in raw.events if e.label.lower() == FOOT_STRIKE.lower()]
@@ -396,8 +286,8 @@ def read_c3d(
             pairs.append((lm, label))
         order = {lm: i for i, lm in enumerate(LANDMARK_NAMES)}
         pairs.sort(key=lambda p: order[p[0]])
-    fi, fs = _parse_axis(forward, f"{src}: forward axis")
-    ui, us = _parse_axis(up, f"{src}: up axis")
+    fi, fs = parse_axis(forward, f"{src}: forward axis")
+    ui, us = parse_axis(up, f"{src}: up axis")
     cols = [raw.labels.index(label) for _, label in pairs]
     lab = raw.xyz_m[:, cols, :]
     xy = np.stack([fs * lab[:, :, fi], us * lab[:, :, ui]], axis=-1)
@@ -457,126 +347,3 @@ def read_c3d(
         required_landmarks=None if required is None else req,
         max_gap_frames=max_gap_frames,
     )
-
-
-# --- writing -------------------------------------------------------------------------------
-def _set(group, name: str, desc: str, bpe: int, data: bytes, dims) -> None:
-    if name in group:
-        group.remove_param(name)
-    group.add_param(name, desc=desc, bytes_per_element=bpe, bytes=data, dimensions=list(dims))
-
-
-def _set_int16(group, name, desc, value: int) -> None:
-    _set(group, name, desc, 2, struct.pack("<h", value), [])
-
-
-def _set_float32(group, name, desc, value: float) -> None:
-    _set(group, name, desc, 4, struct.pack("<f", value), [])
-
-
-def _set_strings(group, name, desc, values) -> None:
-    enc = [v.encode("utf-8") for v in values]
-    width = max([1] + [len(b) for b in enc])
-    if width > 255 or len(enc) > 255:
-        raise RecordingError(f"C3D {name}: {len(enc)} strings of up to {width} bytes; at most "
-                             "255 of 255")
-    _set(group, name, desc, -1, b"".join(b.ljust(width, b" ") for b in enc), [width, len(enc)])
-
-
-def _set_text(group, name, desc, text: str) -> None:
-    """A text of any length: one string up to 255 bytes, else rows of 255 bytes."""
-    data = text.encode("utf-8") or b" "
-    if len(data) <= 255:
-        _set(group, name, desc, -1, data, [len(data)])
-        return
-    rows = -(-len(data) // 255)
-    if rows * 255 > _MAX_PARAM_BYTES:
-        raise RecordingError(f"C3D {name}: {len(data)} bytes of text, more than a C3D parameter "
-                             f"holds ({_MAX_PARAM_BYTES})")
-    _set(group, name, desc, -1, data.ljust(rows * 255, b" "), [255, rows])
-
-
-def write_c3d(recording: Recording, path) -> Path:
-    """Write a recording as a float C3D file (see the module doc for its layout)."""
-    rec = recording
-    path = Path(path)
-    n, n_lm = rec.n_frames, len(rec.landmark_names)
-    if n > _MAX_INT16:
-        raise RecordingError(f"{path}: {n} frames; the C3D writer stores at most {_MAX_INT16}")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # "No analog data found" and friends
-        writer = c3d.Writer(point_rate=rec.rate_hz, analog_rate=0.0, point_scale=-1.0,
-                            point_units="mm")
-        valid = np.isfinite(rec.xy_m).all(axis=2)  # (n, L)
-        mm = np.where(valid[..., None], rec.xy_m, 0.0) * 1000.0
-        no_analog = np.zeros((0, 0), np.float32)
-        for k in range(n):
-            pts = np.zeros((n_lm, 5), np.float32)
-            pts[:, 0] = mm[k, :, 0]  # lab X = x (forward)
-            pts[:, 2] = mm[k, :, 1]  # lab Z = y (up); lab Y (lateral) = 0
-            pts[~valid[k], 3] = -1.0  # residual -1: invalid point
-            writer.add_frames((pts, no_analog))
-
-        point = writer.point_group
-        writer.set_point_labels(list(rec.landmark_names))
-        kind = "synthetic " if rec.synthetic else ""
-        _set_strings(point, "DESCRIPTIONS", "Point descriptions",
-                     [f"{kind}highjump landmark {nm}" for nm in rec.landmark_names])
-        _set(point, "UNITS", "Units of the point data", -1, b"mm", [2])
-        writer.set_screen_axis(WRITE_FORWARD_AXIS, WRITE_UP_AXIS)
-
-        analog = writer.analog_group
-        writer.set_analog_general_scale(1.0)
-        _set(analog, "SCALE", "Analog channel scale factors", 4, b"", [0])
-        _set(analog, "OFFSET", "Analog channel offsets", 2, b"", [0])
-        for name in ("LABELS", "DESCRIPTIONS", "UNITS"):
-            _set(analog, name, f"Analog channel {name.lower()}", -1, b"", [0, 0])
-        _set(analog, "FORMAT", "Analog data format", -1, b"SIGNED", [6])
-        _set_int16(analog, "BITS", "Analog resolution (bits)", 16)
-
-        dt = 1.0 / rec.rate_hz
-        event = writer.get_create("EVENT")
-        _set_int16(event, "USED", "Number of events", 2)
-        _set_strings(event, "LABELS", "Event labels", [FOOT_STRIKE, FOOT_OFF])
-        _set_strings(event, "CONTEXTS", "Event contexts", ["General", "General"])
-        _set_strings(event, "DESCRIPTIONS", "Event descriptions",
-                     ["touchdown of the takeoff foot", "takeoff: the takeoff foot leaves"])
-        _set_strings(event, "SUBJECTS", "Event subjects", ["", ""])
-        times = []
-        for frame in (rec.touchdown_frame, rec.takeoff_frame):
-            t = frame * dt  # from frame 1 (index 0) at 0 s
-            minutes = math.floor(t / 60.0)
-            times += [minutes, t - 60.0 * minutes]
-        _set(event, "TIMES", "Event times (minutes, seconds)", 4,
-             np.array(times, np.float32).tobytes(), [2, 2])
-        _set(event, "ICON_IDS", "Event icons", 2, struct.pack("<2h", 1, 2), [2])
-        _set(event, "GENERIC_FLAGS", "Event generic flags", 2, struct.pack("<2h", 0, 0), [2])
-
-        hj = writer.add_group(
-            writer.numeric_key_next, "HIGHJUMP",
-            "highjump recording: SYNTHETIC (made from the model, not a real athlete)"
-            if rec.synthetic else "highjump recording",
-        )
-        _set_int16(hj, "FORMAT_VERSION", "HIGHJUMP group layout version", FORMAT_VERSION)
-        _set_int16(hj, "TOUCHDOWN_FRAME", "Touchdown: 0-based frame index", rec.touchdown_frame)
-        _set_int16(hj, "TAKEOFF_FRAME", "Takeoff: 0-based frame index", rec.takeoff_frame)
-        _set_int16(hj, "SYNTHETIC", "1 = synthetic (made by highjump), 0 = real",
-                   int(rec.synthetic))
-        sigma = rec.digitising_noise_sigma_m
-        _set_float32(hj, "NOISE_SIGMA_M", "Digitising noise sigma, m (-1 = not stated)",
-                     -1.0 if sigma is None else sigma)
-        _set_float32(hj, "START_TIME_S", "Time of the first frame, s", float(rec.time_s[0]))
-        _set_text(hj, "NAME", "Recording name", rec.name)
-        _set_text(hj, "DESCRIPTION", "Recording description", rec.description)
-        if rec.synthetic:
-            _set_text(hj, "NOTE", "Synthetic flag", SYNTHETIC_BANNER.lstrip("# "))
-        exact = {
-            "name": rec.name, "description": rec.description, "rate_hz": rec.rate_hz,
-            "start_time_s": float(rec.time_s[0]), "digitising_noise_sigma_m": sigma,
-            "metadata": rec.metadata,
-        }
-        _set_text(hj, "EXACT", "Exact values (JSON)", json.dumps(exact, ensure_ascii=True))
-
-        with open(path, "wb") as handle:
-            writer.write(handle)
-    return path

@@ -164,7 +164,7 @@ def main(argv=None) -> None:
     parser.add_argument("--evaluations", type=int, default=4000,
                         help="CMA-ES evaluations per trial when tuning")
     args = parser.parse_args(argv)
-    from highjump.recording.c3d_format import write_c3d
+    from highjump.recording.c3d_write import write_c3d
     from highjump.recording.csv_format import write_csv
 
     provenance = tomllib.loads(PROVENANCE.read_text())
