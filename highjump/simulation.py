@@ -115,6 +115,20 @@ class TakeoffResult:
     def summary(self) -> dict:
         return {k: v for k, v in self.__dict__.items() if k != "histories"}
 
+    def heel_lift_s(self) -> float:
+        """Time both foot points were unloaded between heel strike and the toe's first load
+        (s): the foot rotating down about the ankle lifts the heel (HEEL_STRIKE_WINDOW_S).
+        Needs the histories."""
+        if not self.histories:
+            raise ValueError("heel_lift_s needs a result run with keep_histories=True")
+        aux = self.histories["aux"]
+        t = self.histories["time_s"]
+        toe_fy, heel_fy = aux[:, 1], aux[:, 3]
+        loaded = np.flatnonzero(toe_fy > 0.0)
+        end = loaded[0] if len(loaded) else len(t) - 1
+        unloaded = (toe_fy[:end] <= 0.0) & (heel_fy[:end] <= 0.0)
+        return float(np.count_nonzero(unloaded) * (t[1] - t[0])) if len(t) > 1 else 0.0
+
 
 def flight_extrapolated_max(theta, omega, alpha, window=FLIGHT_WINDOW_S) -> float:
     """Largest angle over the first `window` s of flight at constant angular acceleration."""
