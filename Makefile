@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup derive simulate recording match tables study test lint bench convergence figures clean
+.PHONY: setup derive simulate recording match tables study study-standard test lint bench convergence figures clean
 
 setup: $(STAMP)
 
@@ -40,6 +40,16 @@ study: $(STAMP)
 	$(VENV)/bin/highjump optimise 3 --budget quick --repeat-evaluations 8000
 	$(VENV)/bin/highjump optimise 4 --budget quick --repeat-evaluations 3000
 	$(VENV)/bin/highjump report
+
+# the same chain at the standard budget into results_standard/ (about 80 min on 2 cores)
+STD = results_standard
+study-standard: $(STAMP)
+	$(VENV)/bin/highjump match --budget standard --out $(STD)/match
+	for n in 1 2 3; do $(VENV)/bin/highjump optimise $$n --budget standard --results $(STD) \
+	    --match $(STD)/match/summary.json --repeat-evaluations 20000 || exit 1; done
+	$(VENV)/bin/highjump optimise 4 --budget standard --results $(STD) \
+	    --match $(STD)/match/summary.json --repeat-evaluations 8000
+	$(VENV)/bin/highjump report --results $(STD)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check highjump derive tests bench

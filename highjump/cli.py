@@ -181,7 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--repeat-evaluations", type=int, default=None,
                      help="evaluation limit of the two repeats (default: the budget's)")
     opt.add_argument("--seed", type=int, default=0)
-    opt.add_argument("--workers", type=int, default=2)
+    opt.add_argument("--workers", type=int, default=2,
+                     help="Numba threads running simulations side by side (results do not "
+                     "depend on it)")
     opt.add_argument("--resume", action="store_true", help="continue from the checkpoints")
     opt.add_argument("--results", type=Path, default=Path("results"))
     opt.add_argument("--no-progress", action="store_true")
