@@ -117,3 +117,21 @@ def test_threaded_robust_score_equals_the_pool_free_reference(match_summary):
     threaded = ThreadedStudyEvaluator(model, 4, threads=2)
     assert threaded.workers == 1  # the annealer sends one point; its four fill the threads
     assert np.array_equal(threaded.evaluate_batch(X), reference)
+
+
+def test_study_annealing_is_the_same_on_one_thread_and_on_two(match_summary):
+    from highjump.activation import LOWER_BOUNDS, UPPER_BOUNDS
+    from highjump.optimise import BUDGETS, anneal
+    from highjump.studies.objectives import ThreadedStudyEvaluator
+
+    model = MatchedModel(match_summary)
+    settings = BUDGETS["quick"].settings(55, 0.02, maxevl=240)
+    runs = []
+    for threads in (1, 2):
+        ev = ThreadedStudyEvaluator(model, 2, threads=threads)
+        assert ev.workers == threads  # speculative batch: one point per thread
+        runs.append(anneal(ev, model.match_parameters, LOWER_BOUNDS, UPPER_BOUNDS, settings,
+                           seed=3, progress=False))
+    one, two = runs
+    assert one.x.tolist() == two.x.tolist() and one.f == two.f and one.nfev == two.nfev == 240
+    assert two.n_wasted > 0  # the two-thread run did speculate
