@@ -10,7 +10,7 @@ import numpy as np
 
 from highjump.activation import activation_profiles, shift_onsets
 from highjump.simulation import HEEL_STRIKE_WINDOW_S
-from highjump.studies.objectives import MatchedModel
+from highjump.studies.objectives import MatchedModel, perturbed
 from highjump.studies.tables import _study_x, markdown, write_tables
 from highjump.torque_generators import GENERATOR_NAMES
 
@@ -34,6 +34,36 @@ def sensitivity(model: MatchedModel, x: np.ndarray) -> list[dict]:
                      "mean_abs_peak_height_change_m": float(np.mean(np.abs(c[:, 1]))),
                      "mean_abs_angular_momentum_change_kg_m2_s": float(np.mean(np.abs(c[:, 2])))})
     return sorted(rows, key=lambda r: -r["mean_abs_score_change_m"])
+
+
+def objective_value(model: MatchedModel, x: np.ndarray, kind: int) -> float:
+    """Optimisation `kind`'s objective at x (Opt 4: the mean Opt 3 score of the four
+    perturbed simulations)."""
+    if kind < 4:
+        return model.outcome(x, kind).score_m
+    return float(np.mean([model.outcome(p, 3).score_m for p in perturbed(x)]))
+
+
+def cross_scores(model: MatchedModel, xs: dict) -> dict:
+    """Every study's solution scored on every study's objective: {objective: {solution: m}}.
+
+    A solution found for a stricter objective that beats a looser objective's own solution
+    on the looser objective shows that the looser search stopped short of its optimum.
+    """
+    return {i: {j: objective_value(model, xs[j], i) for j in xs} for i in xs}
+
+
+def convergence_checks(cross: dict) -> list[str]:
+    lines = []
+    for i, row in cross.items():
+        better = {j: v for j, v in row.items() if j != i and v > row[i] + 1e-9}
+        if better:
+            j = max(better, key=better.get)
+            gap_mm = 1e3 * (better[j] - row[i])
+            lines.append(f"Opt {i} stopped short of its optimum: Opt {j}'s solution scores "
+                         f"{better[j]:.3f} m on Opt {i}'s objective, {gap_mm:.1f} mm above "
+                         f"Opt {i}'s own {row[i]:.3f} m")
+    return lines
 
 
 def _figure4(xs: dict, path: Path) -> Path:
@@ -110,6 +140,8 @@ def write_report(results="results") -> Path:
         w = csv.DictWriter(fh, fieldnames=list(sens[0]))
         w.writeheader()
         w.writerows(sens)
+    cross = cross_scores(model, xs)
+    short = convergence_checks(cross)
     h_rec = tables["recorded_angular_momentum_kg_m2_s"]
     checks = pattern_checks(tables["table2"], tables["table3"], h_rec)
     studies = {k: json.loads((results / "studies" / f"opt{k}" / "summary.json").read_text())
@@ -133,6 +165,16 @@ def write_report(results="results") -> Path:
         "|---|---|---|---|---|",
         *[f"| Opt {k} | {s['budget']} | {s['simulations']} | {s['minutes']:.1f} | "
           f"{s['repeat_spread_peak_height_m']:.3f} |" for k, s in studies.items()],
+        "", "## Each solution on each objective [m]", "",
+        "Rows: the objective; columns: the solution. The diagonal is each study's own "
+        "result; an entry above it means that study's search stopped short.", "",
+        "| objective | " + " | ".join(f"Opt {j} solution" for j in cross) + " |",
+        "|---|" + "---|" * len(cross),
+        *[f"| Opt {i} | " + " | ".join(f"**{v:.3f}**" if j == i else f"{v:.3f}"
+                                       for j, v in row.items()) + " |"
+          for i, row in cross.items()],
+        "", *([f"- {line}" for line in short] or ["- every study's own solution is the best "
+                                                  "of the four on its objective"]),
         "", "## Heel lift after heel strike", "",
         "Both foot points unloaded between heel strike and the toe's first load (the foot "
         "rotating down about the ankle lifts the heel; allowed for at most "
