@@ -135,3 +135,52 @@ def test_study_annealing_is_the_same_on_one_thread_and_on_two(match_summary):
     one, two = runs
     assert one.x.tolist() == two.x.tolist() and one.f == two.f and one.nfev == two.nfev == 240
     assert two.n_wasted > 0  # the two-thread run did speculate
+
+
+def _paper_rows():
+    """The paper's Tables 2 and 3 as our table rows (its values and stars as 'ours')."""
+    import tomllib
+
+    from highjump.studies.tables import COLUMNS, PAPER
+
+    paper = tomllib.loads(PAPER.read_text())
+
+    def row(label, entry):
+        return {"row": label, **dict(zip(COLUMNS, entry["values"], strict=True)),
+                "violations": list(entry["violations"])}
+
+    t2 = [row("Match", paper["table2"]["match"]),
+          *[row(f"Opt {k}", paper["table2"][f"opt{k}"]) for k in (1, 2, 3, 4)]]
+    t3 = [row(f"Opt {k} {label}", entry) for k in (3, 4)
+          for label, entry in paper["table3"][f"opt{k}"].items()]
+    return t2, t3
+
+
+def test_the_papers_own_tables_pass_every_pattern_check():
+    from highjump.studies.report import pattern_checks
+
+    t2, t3 = _paper_rows()
+    checks = pattern_checks(t2, t3, 23.4)
+    assert len(checks) == 5
+    assert all(ok for _, ok, _ in checks), [c for c in checks if not c[1]]
+
+
+def test_pattern_check_says_by_how_much_a_robust_perturbation_violates():
+    from highjump.studies.report import pattern_checks
+
+    t2, t3 = _paper_rows()
+    hip = next(r for r in t3 if r["row"] == "Opt 4 hip -5")
+    hip["knee_flight_deg"], hip["violations"] = 180.5, ["knee_flight_deg"]
+    name, ok, detail = pattern_checks(t2, t3, 23.4)[3]
+    assert not ok and "1 of 4 Opt 4" in detail
+    assert "hip -5: knee flight 0.5 deg beyond 180" in detail
+
+
+def test_a_stricter_solution_beating_a_looser_objective_is_flagged():
+    from highjump.studies.report import convergence_checks
+
+    cross = {1: {1: 2.325, 2: 2.329, 3: 2.2}, 2: {1: 2.31, 2: 2.329, 3: 2.2},
+             3: {1: -6.3, 2: -6.9, 3: 2.2}}
+    lines = convergence_checks(cross)
+    assert len(lines) == 1 and lines[0].startswith("Opt 1 stopped short")
+    assert "4.0 mm above Opt 1's own 2.325 m" in lines[0]

@@ -10,7 +10,12 @@ import numpy as np
 
 from highjump.activation import activation_profiles, shift_onsets
 from highjump.simulation import HEEL_STRIKE_WINDOW_S
-from highjump.studies.objectives import MatchedModel, perturbed
+from highjump.studies.objectives import (
+    AM_TOLERANCE_PCT,
+    LIMITS_DEG,
+    MatchedModel,
+    perturbed,
+)
 from highjump.studies.tables import _study_x, markdown, write_tables
 from highjump.torque_generators import GENERATOR_NAMES
 
@@ -88,6 +93,20 @@ def _figure4(xs: dict, path: Path) -> Path:
     return path
 
 
+def _by_how_much(row: dict, h_rec: float) -> str:
+    """How far a table row lies beyond each constraint it breaks."""
+    parts = []
+    for col in row["violations"]:
+        if col == "angular_momentum_kg_m2_s":
+            pct = 100 * abs(row[col] - h_rec) / abs(h_rec) - AM_TOLERANCE_PCT
+            parts.append(f"angular momentum {pct:.2g} % outside +-{AM_TOLERANCE_PCT:g} %")
+        else:
+            joint = "knee" if col.startswith("knee") else "ankle"
+            parts.append(f"{col.removesuffix('_deg').replace('_', ' ')} "
+                         f"{row[col] - LIMITS_DEG[joint]:.2g} deg beyond {LIMITS_DEG[joint]:g}")
+    return ", ".join(parts)
+
+
 def pattern_checks(t2: list[dict], t3: list[dict], h_rec: float) -> list[tuple[str, bool, str]]:
     rows = {r["row"]: r for r in t2}
     h = [rows[f"Opt {k}"]["peak_height_m"] for k in (1, 2, 3, 4)]
@@ -105,10 +124,12 @@ def pattern_checks(t2: list[dict], t3: list[dict], h_rec: float) -> list[tuple[s
     p4 = [r for r in t3 if r["row"].startswith("Opt 4 ") and not r["row"].endswith("none")]
     n3 = sum(bool(r["violations"]) for r in p3)
     n4 = sum(bool(r["violations"]) for r in p4)
+    worst4 = [f"{r['row'].removeprefix('Opt 4 ')}: {_by_how_much(r, h_rec)}" for r in p4
+              if r["violations"]]
     checks.append(("Opt 3's +-5 ms perturbations break constraints, Opt 4's do not",
                    n3 > 0 and n4 == 0,
                    f"{n3} of 4 Opt 3 perturbations and {n4} of 4 Opt 4 perturbations violate "
-                   f"(paper 4 and 0)"))
+                   f"(paper 4 and 0)" + (f"; Opt 4 {'; '.join(worst4)}" if worst4 else "")))
     m = rows["Match"]["peak_height_m"]
     checks.append(("Opt 4 close to the match", abs(h[3] - m) <= 0.05,
                    f"{h[3]:.2f} vs {m:.2f} m (paper 1.99 vs 1.99)"))
