@@ -1,4 +1,4 @@
-"""`make bench`: right-hand-side cost and takeoff simulations per second on one core.
+"""`make bench`: right-hand-side cost and takeoff simulations per second, one core and two.
 
 Each figure is the median of several repeats measured in this one run; the baseline for the linear
 solve is numpy.linalg.solve (LAPACK through Numba) on the same mass matrix, so the ratio shows
@@ -41,17 +41,19 @@ def _solve_loop_lapack(n, M, F, x, scratch):
         x[:] = np.linalg.solve(scratch, F)
 
 
-def _pool_throughput(matched, controls, repeats) -> dict:
-    """Whole simulations per second: a batch of 200 perturbed points, 1 process vs 2."""
+def _parallel_throughput(matched, controls, repeats) -> dict:
+    """Whole simulations per second: a batch of 200 perturbed points in one process, on two
+    processes, and on two Numba threads (highjump.batch)."""
     from highjump.optimise import PoolEvaluator, SerialEvaluator
-    from highjump.studies.objectives import StudyScore
+    from highjump.studies.objectives import StudyScore, ThreadedStudyEvaluator
 
     rng = np.random.default_rng(0)
     batch = np.clip(controls + rng.normal(0, 0.01, (200, controls.size)), LOWER_BOUNDS,
                     UPPER_BOUNDS)
     score = StudyScore(matched, 1)
     out = {}
-    for name, ev in (("serial", SerialEvaluator(score)), ("pool", PoolEvaluator(score, 2))):
+    for name, ev in (("serial", SerialEvaluator(score)), ("pool", PoolEvaluator(score, 2)),
+                     ("threads", ThreadedStudyEvaluator(matched, 1, threads=2))):
         with ev:
             ev.evaluate_batch(batch[:4])
             out[f"{name}_simulations_per_s"] = len(batch) / median_time(
@@ -107,7 +109,7 @@ def main(argv=None) -> None:
                                   for _ in range(n_sims)], args.repeats) / n_sims
     result = sim.run(controls, keep_histories=False)
     steps = round(result.contact_time_s / sim.step_s)
-    pool = _pool_throughput(matched, controls, args.repeats) if matched else None
+    pool = _parallel_throughput(matched, controls, args.repeats) if matched else None
     figures = {
         "step_s": sim.step_s,
         "rhs_us": t_rhs * 1e6,
@@ -133,6 +135,8 @@ def main(argv=None) -> None:
         print(f"two workers (pool)         {pool['pool_simulations_per_s']:.0f} simulations/s "
               f"vs {pool['serial_simulations_per_s']:.0f} in one process "
               f"(x{pool['pool_simulations_per_s'] / pool['serial_simulations_per_s']:.2f})")
+        print(f"two Numba threads          {pool['threads_simulations_per_s']:.0f} simulations/s "
+              f"(x{pool['threads_simulations_per_s'] / pool['serial_simulations_per_s']:.2f})")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(figures, fh, indent=1)
