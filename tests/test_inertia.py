@@ -1,4 +1,5 @@
-"""Synthetic measurement file and the eight planar segments from yeadon (highjump.inertia)."""
+"""Synthetic measurement file (highjump.measurements) and the eight planar segments from yeadon
+(highjump.inertia)."""
 
 from __future__ import annotations
 
@@ -10,18 +11,19 @@ import pytest
 import yeadon
 
 from highjump import inertia as hi
+from highjump import measurements as hm
 
 REL = 1e-9
 
 
 @pytest.fixture(scope="module")
 def human():
-    return hi.load_human()
+    return hm.load_human()
 
 
 @pytest.fixture(scope="module")
 def derivation():
-    return hi.derive_measurements(hi.read_measurements(hi.SAMPLE_FILE))
+    return hm.derive_measurements(hm.read_measurements(hm.SAMPLE_FILE))
 
 
 @pytest.fixture(scope="module")
@@ -30,20 +32,20 @@ def table(human):
 
 
 def test_shipped_measurement_file_is_the_derivation(derivation):
-    shipped = hi.read_measurements(hi.MEASUREMENT_FILE)
+    shipped = hm.read_measurements(hm.MEASUREMENT_FILE)
     assert shipped == derivation.meas_m  # full-precision round trip, exact
 
 
 def test_regeneration_is_deterministic(tmp_path, capsys):
     out = tmp_path / "m.txt"
     assert hi.main(["--out", str(out)]) == 0
-    assert out.read_text() == hi.MEASUREMENT_FILE.read_text()
+    assert out.read_text() == hm.MEASUREMENT_FILE.read_text()
     printed = capsys.readouterr().out
     assert "free_shank" in printed and "girth factor" in printed
 
 
 def test_header_states_synthetic_sample_rule_and_factors(derivation):
-    text = hi.MEASUREMENT_FILE.read_text()
+    text = hm.MEASUREMENT_FILE.read_text()
     header = "\n".join(line for line in text.splitlines() if line.startswith("#"))
     assert "SYNTHETIC" in header and "male3" in header
     assert f"{derivation.length_factor:.12f}" in header
@@ -51,12 +53,12 @@ def test_header_states_synthetic_sample_rule_and_factors(derivation):
 
 
 def test_scaled_file_reproduces_height_and_mass(human):
-    assert hi.standing_height_m(human) == pytest.approx(1.89, rel=1e-12)
+    assert hm.standing_height_m(human) == pytest.approx(1.89, rel=1e-12)
     assert human.mass == pytest.approx(82.0, rel=1e-12)
 
 
 def test_scale_rule(derivation):
-    sample = hi.read_measurements(hi.SAMPLE_FILE)
+    sample = hm.read_measurements(hm.SAMPLE_FILE)
     s, w = derivation.length_factor, derivation.girth_factor
     assert s == pytest.approx(1.89 / derivation.sample_height_m, rel=1e-15)
     # yeadon solid masses are (height) x (cross-section scale)^2: the root solve must agree
@@ -123,7 +125,7 @@ def test_combine_parallel_axis():
 
 def test_foot_geometry(human, table):
     foot = table["foot"]
-    assert foot.sole_y_m == pytest.approx(-hi.ANKLE_HEIGHT_FRACTION * 1.89, rel=1e-12)
+    assert foot.sole_y_m == pytest.approx(-hm.ANKLE_HEIGHT_FRACTION * 1.89, rel=1e-12)
     assert foot.length_m == pytest.approx(hi.FOOT_LENGTH_FRACTION * 1.89, rel=1e-12)
     assert foot.heel_x_m < 0 < foot.com_x_m < foot.toe_x_m
     assert foot.sole_y_m < foot.com_y_m < 0
@@ -175,7 +177,7 @@ def test_mass_fractions_against_de_leva(table):
 
 
 def test_athlete_file_segments_match_yeadon(table):
-    with open(hi.DATA_DIR / "elite_male.toml", "rb") as f:
+    with open(hm.DATA_DIR / "elite_male.toml", "rb") as f:
         doc = tomllib.load(f)
     for name, seg in table.items():
         entry = doc["segments"][name]

@@ -1,4 +1,5 @@
-"""Landmark processing (highjump.recording.processing) against exact cases and the model.
+"""Landmark processing (highjump.recording.processing, .body_kinematics) against exact cases
+and the model.
 
 Recordings here are built from the model itself: a simulated takeoff's landmarks
 (highjump.landmarks.landmark_positions) sampled at 200 Hz (every 10th 0.5 ms integration
@@ -40,21 +41,19 @@ from highjump.activation import STARTING_GUESS_PATH, load_activations
 from highjump.api import load_simulator
 from highjump.dynamics import AUX_CONTACT
 from highjump.generated import full as eom
-from highjump.landmarks import LANDMARK_NAMES, landmark_positions
+from highjump.landmarks import LANDMARK_NAMES, SEGMENT_DIRECTIONS, landmark_positions
 from highjump.model import parameter_vector
-from highjump.recording.processing import (
+from highjump.recording.body_kinematics import (
     JOINTS,
     REQUIRED_LANDMARKS,
-    SEGMENT_DIRECTIONS,
     SEGMENTS,
-    TOUCHDOWN_JOINTS,
     body_kinematics,
     joint_angles_from_segments,
-    process,
     segment_angle_and_rate,
     unwrap_near,
     whole_body,
 )
+from highjump.recording.processing import TOUCHDOWN_JOINTS, process
 from highjump.recording.smoothing import fit_quintic, penalised_form
 from highjump.touchdown import load_touchdown
 
