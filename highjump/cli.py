@@ -93,7 +93,8 @@ def _optimise(args) -> int:
 
     s = run_study(args.n, match_summary=args.match, budget=args.budget, seed=args.seed,
                   workers=args.workers, resume=args.resume, results=args.results,
-                  progress=not args.no_progress, repeat_evaluations=args.repeat_evaluations)
+                  progress=not args.no_progress, repeat_evaluations=args.repeat_evaluations,
+                  optimiser=args.optimiser)
     print(f"optimisation {args.n} ({s['description']}): objective {s['objective_m']:.3f} m, "
           f"peak height {s['peak_height_m']:.3f} m, angular momentum "
           f"{s['angular_momentum_kg_m2_s']:.1f} kg m^2/s")
@@ -178,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("n", type=int, choices=(1, 2, 3, 4))
     opt.add_argument("--match", type=Path, default=Path("results/match/summary.json"))
     opt.add_argument("--budget", choices=("quick", "standard", "paper"), default="quick")
+    opt.add_argument("--optimiser", choices=("anneal", "cmaes"), default="anneal",
+                     help="simulated annealing as the paper (default) or CMA-ES with the "
+                     "budget's evaluation limit")
     opt.add_argument("--repeat-evaluations", type=int, default=None,
                      help="evaluation limit of the two repeats (default: the budget's)")
     opt.add_argument("--seed", type=int, default=0)

@@ -184,3 +184,20 @@ def test_a_stricter_solution_beating_a_looser_objective_is_flagged():
     lines = convergence_checks(cross)
     assert len(lines) == 1 and lines[0].startswith("Opt 1 stopped short")
     assert "4.0 mm above Opt 1's own 2.325 m" in lines[0]
+
+
+def test_short_cmaes_study_improves_on_its_start_and_resumes(match_summary, tmp_path):
+    from highjump.studies.run import run_study
+
+    model = MatchedModel(match_summary)
+    start = model.outcome(model.match_parameters, 1).score_m
+    kw = dict(match_summary=match_summary, results=tmp_path, workers=2, progress=False,
+              evaluations=150, optimiser="cmaes")
+    s = run_study(1, **kw)
+    assert s["optimiser"] == "cmaes" and s["objective_m"] >= start
+    assert all(r["evaluations"] <= 150 + 16 for r in s["runs"].values())
+    again = run_study(1, resume=True, **kw)  # finished checkpoints: the same answer at once
+    assert again["objective_m"] == s["objective_m"] and again["parameters"] == s["parameters"]
+    with pytest.raises(ValueError, match="optimiser"):
+        run_study(1, optimiser="nelder-mead", **{k: v for k, v in kw.items()
+                                                 if k != "optimiser"})

@@ -182,9 +182,10 @@ def write_report(results="results") -> Path:
         "## The paper's pattern", "",
         *[f"- {'yes' if ok else '**no**'}: {name}: {detail}" for name, ok, detail in checks],
         "", "## Optimisation runs", "",
-        "| | budget | simulations | minutes | repeat spread of peak height [m] |",
-        "|---|---|---|---|---|",
-        *[f"| Opt {k} | {s['budget']} | {s['simulations']} | {s['minutes']:.1f} | "
+        "| | optimiser | budget | simulations | minutes | repeat spread of peak height [m] |",
+        "|---|---|---|---|---|---|",
+        *[f"| Opt {k} | {s.get('optimiser', 'anneal')} | {s['budget']} | {s['simulations']} | "
+          f"{s['minutes']:.1f} | "
           f"{s['repeat_spread_peak_height_m']:.3f} |" for k, s in studies.items()],
         "", "## Each solution on each objective [m]", "",
         "Rows: the objective; columns: the solution. The diagonal is each study's own "

@@ -23,13 +23,15 @@ from highjump.activation import (
     load_activations,
     save_activations,
 )
-from highjump.optimise import BUDGETS, anneal
+from highjump.optimise import BUDGETS, anneal, cmaes
 from highjump.studies.objectives import MatchedModel, ThreadedStudyEvaluator, perturbed
 
 RESULTS = Path("results")
 # Initial temperature in metres of objective: a trial 1 cm worse is first accepted with
 # probability exp(-0.01 / T0) = 0.6.
 T0_M = 0.02
+# CMA-ES initial step: a tenth of each parameter's range (bench.optimisers uses the same)
+CMA_SIGMA0 = 0.1
 DESCRIPTIONS = {1: "no constraints", 2: "angular momentum constraint",
                 3: "angular momentum and anatomical constraints",
                 4: "as Opt 3, robust to +-5 ms knee and hip extensor onset shifts"}
@@ -68,7 +70,12 @@ def _start_points(kind: int, model: MatchedModel, results) -> list[tuple[str, np
 
 def run_study(kind: int, match_summary="results/match/summary.json", budget="quick", seed=0,
               workers=2, resume=False, results=RESULTS, progress=True,
-              repeat_evaluations: int | None = None, evaluations: int | None = None) -> dict:
+              repeat_evaluations: int | None = None, evaluations: int | None = None,
+              optimiser: str = "anneal") -> dict:
+    """Optimisation `kind` and its two repeats; `optimiser` "anneal" (the paper's) or
+    "cmaes" (the budget's MAXEVL, CMA_SIGMA0; the repeats differ by start and seed)."""
+    if optimiser not in ("anneal", "cmaes"):
+        raise ValueError(f"optimiser must be 'anneal' or 'cmaes', not {optimiser!r}")
     out = study_dir(kind, results)
     out.mkdir(parents=True, exist_ok=True)
     model = MatchedModel(match_summary)
@@ -87,11 +94,19 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
             settings = BUDGETS[budget].settings(n, T0_M, **overrides)
             x0 = np.clip(x0, LOWER_BOUNDS, UPPER_BOUNDS)
             t_run = time.perf_counter()
-            res = anneal(evaluator, x0, LOWER_BOUNDS, UPPER_BOUNDS, settings,
-                         seed=seed + k, parameter_order=orders[name],
-                         checkpoint=out / f"{name}.checkpoint.json",
-                         resume=(out / f"{name}.checkpoint.json") if resume else None,
-                         progress=progress, tag=f"opt{kind}:{name}")
+            if optimiser == "anneal":
+                ck = out / f"{name}.checkpoint.json"
+                res = anneal(evaluator, x0, LOWER_BOUNDS, UPPER_BOUNDS, settings,
+                             seed=seed + k, parameter_order=orders[name], checkpoint=ck,
+                             resume=ck if resume and ck.exists() else None,
+                             progress=progress,
+                             tag=f"opt{kind}:{name}")
+            else:
+                ck = out / f"{name}.cmaes.checkpoint.json"
+                res = cmaes(evaluator, x0, LOWER_BOUNDS, UPPER_BOUNDS, sigma0=CMA_SIGMA0,
+                            seed=seed + k, maxevl=settings.maxevl, checkpoint=ck,
+                            resume=ck if resume and ck.exists() else None, progress=progress,
+                            tag=f"opt{kind}:{name}")
             runs[name] = {"objective_m": res.f, "evaluations": res.nfev,
                           "simulations": res.nfev * (4 if kind == 4 else 1),
                           "termination": res.termination,
@@ -104,6 +119,7 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     heights = [r["nominal"]["peak_height_m"] for r in runs.values()]
     summary = {
         "optimisation": kind, "description": DESCRIPTIONS[kind], "budget": budget,
+        "optimiser": optimiser,
         "seed": seed, "match_summary": str(match_summary), "best_run": best,
         "objective_m": runs[best]["objective_m"], **runs[best]["nominal"],
         "parameters": dict(zip(ACTIVATION_PARAMETER_NAMES, map(float, x_best), strict=True)),
@@ -116,5 +132,5 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     save_activations(out / "activations.toml", x_best,
                      note=f"optimisation {kind} ({DESCRIPTIONS[kind]})",
-                     source=f"highjump.studies, budget {budget}, seed {seed}")
+                     source=f"highjump.studies, {optimiser}, budget {budget}, seed {seed}")
     return summary
