@@ -14,7 +14,7 @@ from numba import njit, prange
 
 from highjump import prescribed
 from highjump.activation import activation_levels
-from highjump.dynamics import JOINT_Q, N_AUX, N_GEN, N_INPUTS, N_STATE, NQ, rhs
+from highjump.dynamics import JOINT_Q, N_AUX, N_GEN, N_STATE, NQ, new_work_arrays, rhs
 from highjump.generated import full as eom
 from highjump.simulation import (
     AIRBORNE_CONFIRM_S,
@@ -42,12 +42,9 @@ N_COLS = ANKLE_COL + 3
 def _takeoff_batch(qu0, controls, model, heel_x, dt, max_depth, n_steps, airborne_steps,
                    heel_window_s, out):
     """One takeoff per row of `controls`; row i of `out` gets its status and takeoff values."""
-    n_prescribed = model[5].shape[0]
     for i in prange(controls.shape[0]):
         x = controls[i]
-        work = (np.zeros((NQ, NQ)), np.zeros(NQ), np.zeros(max(n_prescribed, 1)),
-                np.zeros(N_INPUTS), np.zeros(8), np.zeros(N_GEN), np.zeros(N_GEN),
-                np.zeros(5), np.zeros(N_AUX))
+        work = new_work_arrays()
         stages = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
                   np.zeros(N_STATE))
         hist_y = np.zeros((n_steps + 1, N_STATE))

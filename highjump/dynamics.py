@@ -41,19 +41,21 @@ AUX_ACTIVATIONS = slice(14, 24)  # activations
 N_AUX = 24
 
 
+@njit(cache=True)
+def new_work_arrays():
+    """(M, F, r, inputs, kin, act, torque, theta_j, aux): what `rhs` writes into. One set per
+    simulation thread; the batch kernel (highjump.batch) and `Workspace` both use this."""
+    return (np.zeros((NQ, NQ)), np.zeros(NQ), np.zeros(max(N_PRESCRIBED, 1)),
+            np.zeros(N_INPUTS), np.zeros(8), np.zeros(N_GEN), np.zeros(N_GEN), np.zeros(5),
+            np.zeros(N_AUX))
+
+
 class Workspace:
     """Preallocated arrays the right-hand side writes into (one per simulation thread)."""
 
     def __init__(self):
-        self.M = np.zeros((NQ, NQ))
-        self.F = np.zeros(NQ)
-        self.r = np.zeros(max(N_PRESCRIBED, 1))
-        self.inputs = np.zeros(N_INPUTS)
-        self.kin = np.zeros(8)
-        self.act = np.zeros(N_GEN)
-        self.torque = np.zeros(N_GEN)
-        self.theta_j = np.zeros(5)
-        self.aux = np.zeros(N_AUX)
+        (self.M, self.F, self.r, self.inputs, self.kin, self.act, self.torque, self.theta_j,
+         self.aux) = new_work_arrays()
 
     def arrays(self):
         return (self.M, self.F, self.r, self.inputs, self.kin, self.act, self.torque,

@@ -119,6 +119,8 @@ class TakeoffResult:
         """Time both foot points were unloaded between heel strike and the toe's first load
         (s): the foot rotating down about the ankle lifts the heel (HEEL_STRIKE_WINDOW_S).
         Needs the histories."""
+        if not self.ok:
+            raise ValueError(f"heel_lift_s needs a takeoff, not a failed run ({self.status})")
         if not self.histories:
             raise ValueError("heel_lift_s needs a result run with keep_histories=True")
         aux = self.histories["aux"]
@@ -126,7 +128,8 @@ class TakeoffResult:
         toe_fy, heel_fy = aux[:, 1], aux[:, 3]
         loaded = np.flatnonzero(toe_fy > 0.0)
         end = loaded[0] if len(loaded) else len(t) - 1
-        unloaded = (toe_fy[:end] <= 0.0) & (heel_fy[:end] <= 0.0)
+        # from step 1: at t = 0 the heel is exactly on the ground, so unloaded
+        unloaded = (toe_fy[1:end] <= 0.0) & (heel_fy[1:end] <= 0.0)
         return float(np.count_nonzero(unloaded) * (t[1] - t[0])) if len(t) > 1 else 0.0
 
 

@@ -145,7 +145,7 @@ def test_heel_lift_counts_unloaded_steps_before_the_toe_lands(run):
 
     dt, n = 0.0004, 30
     aux = np.zeros((n, 24))
-    aux[:4, 3] = 100.0     # heel loaded for 4 steps after strike
+    aux[1:4, 3] = 100.0    # heel loaded for 3 steps after strike (0 at t = 0: touching)
     aux[10:, 1] = 500.0    # the toe lands at step 10; steps 4-9 are unloaded
     aux[20:25, 1] = 0.0    # a later lift (foot slap) does not count
     made = TakeoffResult(ok=True, status="takeoff",
@@ -153,6 +153,8 @@ def test_heel_lift_counts_unloaded_steps_before_the_toe_lands(run):
     assert made.heel_lift_s() == pytest.approx(6 * dt, rel=1e-12)
     with pytest.raises(ValueError, match="keep_histories"):
         TakeoffResult(ok=True, status="takeoff").heel_lift_s()
+    with pytest.raises(ValueError, match="failed run"):
+        TakeoffResult(ok=False, status="no takeoff", histories=made.histories).heel_lift_s()
     result, cols = run
     toe_first = cols["time_s"][np.flatnonzero(cols["toe_fy_n"] > 0)[0]]
     assert 0.0 <= result.heel_lift_s() <= min(toe_first, HEEL_STRIKE_WINDOW_S)

@@ -201,3 +201,32 @@ def test_short_cmaes_study_improves_on_its_start_and_resumes(match_summary, tmp_
     with pytest.raises(ValueError, match="optimiser"):
         run_study(1, optimiser="nelder-mead", **{k: v for k, v in kw.items()
                                                  if k != "optimiser"})
+
+
+def test_compiled_code_stays_inside_its_arrays(match_summary, tmp_path):
+    """Numba does not check indices: recompile everything with NUMBA_BOUNDSCHECK=1 (a fresh
+    cache) and run serial and threaded takeoffs, so an out-of-bounds write fails here."""
+    import os
+    import subprocess
+    import sys
+
+    script = tmp_path / "probe.py"
+    script.write_text(
+        "import sys\n"
+        "import numpy as np\n"
+        "from highjump.activation import LOWER_BOUNDS, UPPER_BOUNDS\n"
+        "from highjump.studies.objectives import MatchedModel, perturbed\n"
+        "m = MatchedModel(sys.argv[1])\n"
+        "x = m.match_parameters\n"
+        "rng = np.random.default_rng(1)\n"
+        "X = np.vstack([x, perturbed(x)[0], rng.uniform(LOWER_BOUNDS, UPPER_BOUNDS, (2, 55))])\n"
+        "threaded = m.outcomes(X, 3, 2)\n"
+        "serial = [m.outcome(r, 3) for r in X]\n"
+        "print(sum(a.ok for a in serial), [a.score_m for a in threaded] == "
+        "[a.score_m for a in serial])\n")
+    env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, str(script), str(match_summary)], env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    n_ok, same = done.stdout.split()
+    assert int(n_ok) >= 2 and same == "True"

@@ -93,17 +93,23 @@ def _figure4(xs: dict, path: Path) -> Path:
     return path
 
 
+def _amount(v: float) -> str:
+    """One decimal, or two significant figures for a hair's breadth (0.00043)."""
+    return f"{v:.1f}" if abs(v) >= 0.05 else f"{v:.2g}"
+
+
 def _by_how_much(row: dict, h_rec: float) -> str:
     """How far a table row lies beyond each constraint it breaks."""
     parts = []
     for col in row["violations"]:
         if col == "angular_momentum_kg_m2_s":
             pct = 100 * abs(row[col] - h_rec) / abs(h_rec) - AM_TOLERANCE_PCT
-            parts.append(f"angular momentum {pct:.2g} % outside +-{AM_TOLERANCE_PCT:g} %")
+            parts.append(f"angular momentum {_amount(pct)} % outside +-{AM_TOLERANCE_PCT:g} %")
         else:
             joint = "knee" if col.startswith("knee") else "ankle"
             parts.append(f"{col.removesuffix('_deg').replace('_', ' ')} "
-                         f"{row[col] - LIMITS_DEG[joint]:.2g} deg beyond {LIMITS_DEG[joint]:g}")
+                         f"{_amount(row[col] - LIMITS_DEG[joint])} deg beyond "
+                         f"{LIMITS_DEG[joint]:g}")
     return ", ".join(parts)
 
 

@@ -8,6 +8,7 @@ Each run checkpoints to its own file, so `--resume` continues an interrupted stu
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from dataclasses import asdict
@@ -85,6 +86,9 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
               "repeat_b": np.random.default_rng(1000 + kind).permutation(n)}
     runs = {}
     began = time.perf_counter()
+    # checkpoints name their match (and step), so a rerun match refuses stale ones
+    problem = hashlib.sha256(Path(match_summary).read_bytes()
+                             + repr(model.simulator.step_s).encode()).hexdigest()[:16]
     evaluator = make_evaluator(model, kind, workers)
     try:
         for k, (name, x0) in enumerate(_start_points(kind, model, results)):
@@ -100,13 +104,13 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
                              seed=seed + k, parameter_order=orders[name], checkpoint=ck,
                              resume=ck if resume and ck.exists() else None,
                              progress=progress,
-                             tag=f"opt{kind}:{name}")
+                             tag=f"opt{kind}:{name}:{problem}")
             else:
                 ck = out / f"{name}.cmaes.checkpoint.json"
                 res = cmaes(evaluator, x0, LOWER_BOUNDS, UPPER_BOUNDS, sigma0=CMA_SIGMA0,
                             seed=seed + k, maxevl=settings.maxevl, checkpoint=ck,
                             resume=ck if resume and ck.exists() else None, progress=progress,
-                            tag=f"opt{kind}:{name}")
+                            tag=f"opt{kind}:{name}:{problem}")
             runs[name] = {"objective_m": res.f, "evaluations": res.nfev,
                           "simulations": res.nfev * (4 if kind == 4 else 1),
                           "termination": res.termination,
