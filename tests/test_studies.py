@@ -230,3 +230,18 @@ def test_compiled_code_stays_inside_its_arrays(match_summary, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     n_ok, same = done.stdout.split()
     assert int(n_ok) >= 2 and same == "True"
+
+
+def test_a_match_summary_from_another_machine_finds_the_shipped_recording(tmp_path):
+    from highjump.match.run import DEFAULT_RECORDING, file_sha256
+
+    kept = json.loads(open("docs/results/standard/match_summary.json").read())
+    assert kept["recording_sha256"] == file_sha256(DEFAULT_RECORDING)
+    kept["recording"] = "/elsewhere/highjump/data/recordings/trial_main.csv"
+    moved = tmp_path / "summary.json"
+    moved.write_text(json.dumps(kept))
+    assert MatchedModel(moved).recording == str(DEFAULT_RECORDING)
+    del kept["recording_sha256"]
+    moved.write_text(json.dumps(kept))
+    with pytest.raises(ValueError, match="key 'recording'.*does not exist"):
+        MatchedModel(moved)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -60,6 +61,23 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
         "minutes": elapsed / 60.0, "workers": workers})
 
 
+def file_sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def locate_recording(summary_path, recorded_path: str, sha256: str | None) -> str:
+    """The recording a match summary names: its path, or, when that path is not on this
+    machine, the shipped recording of the same name and content (sha256)."""
+    if Path(recorded_path).exists():
+        return recorded_path
+    shipped = DEFAULT_RECORDING.parent / Path(recorded_path).name
+    if sha256 and shipped.exists() and file_sha256(shipped) == sha256:
+        return str(shipped)
+    raise ValueError(f"{summary_path}: key 'recording': {recorded_path} does not exist"
+                     + ("" if sha256 else " (and the summary has no recording_sha256 to find "
+                        "a copy by)") + "; rerun `make match` or fix the path")
+
+
 def write_outputs(objective: MatchObjective, x: np.ndarray, out: Path, run_info: dict) -> dict:
     ev = objective.evaluate(x, keep_histories=True)
     res, diff, pen = ev["result"], ev["difference"], ev["penalties"]
@@ -69,6 +87,7 @@ def write_outputs(objective: MatchObjective, x: np.ndarray, out: Path, run_info:
                      source=f"simulated annealing to {objective.recording_path}")
     summary = {
         "recording": objective.recording_path,
+        "recording_sha256": file_sha256(objective.recording_path),
         "synthetic_recording": bool(processed.synthetic),
         "score_pct": None if diff is None else diff.score_pct,
         "components": None if diff is None else {k: getattr(diff, k) for k in COMPONENTS},

@@ -23,6 +23,7 @@ import numpy as np
 from highjump.activation import shift_onsets
 from highjump.batch import BatchSimulator
 from highjump.match.objective import STIFFNESS_SLOTS, MatchObjective
+from highjump.match.run import locate_recording
 from highjump.optimise import Evaluator
 
 AM_TOLERANCE_PCT = 10.0
@@ -84,7 +85,8 @@ class MatchedModel:
         path = Path(match_summary_path)
         try:
             summary = json.loads(path.read_text())
-            self.recording = summary["recording"]
+            self.recording = locate_recording(path, summary["recording"],
+                                              summary.get("recording_sha256"))
             self.factors = tuple(summary["stiffness_factors"].values())
             self.match_parameters = np.array(list(summary["parameters"].values())[:55])
         except (OSError, ValueError, KeyError) as err:
