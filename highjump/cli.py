@@ -224,8 +224,14 @@ def main(argv=None) -> int:
     if getattr(args, "touchdown", None) is None and args.command in ("simulate", "figure1"):
         from highjump.touchdown import TABLE1_PATH
         args.touchdown = TABLE1_PATH
+    from highjump.optimise import OptimisationInterrupted
+
     try:
         return args.func(args)
+    except OptimisationInterrupted as stop:  # the checkpoint is written: say how to go on
+        print(f"highjump: {stop}; run the same command with --resume to continue",
+              file=sys.stderr)
+        return 130
     except ValueError as err:  # file errors name the file and key; show them plainly
         print(f"highjump: error: {err}", file=sys.stderr)
         return 2

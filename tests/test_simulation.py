@@ -124,7 +124,8 @@ def test_cli_simulate_writes_json(tmp_path, capsys):
     assert math.isclose(doc["summary"]["peak_height_m"], doc["summary"]["peak_height_m"])
 
 
-@pytest.mark.parametrize("argv", [[], ["simulate"], ["figure1"], ["plot-activations"]])
+@pytest.mark.parametrize("argv", [[], ["simulate"], ["figure1"], ["plot-activations"],
+                                  ["match"], ["optimise"], ["report"], ["recording"]])
 def test_every_command_has_help(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main([*argv, "--help"])
@@ -158,3 +159,18 @@ def test_heel_lift_counts_unloaded_steps_before_the_toe_lands(run):
     result, cols = run
     toe_first = cols["time_s"][np.flatnonzero(cols["toe_fy_n"] > 0)[0]]
     assert 0.0 <= result.heel_lift_s() <= min(toe_first, HEEL_STRIKE_WINDOW_S)
+
+
+def test_interrupted_optimisation_exits_cleanly_with_a_resume_hint(monkeypatch, capsys):
+    import highjump.studies.run as study_run
+    from highjump.optimise import OptimisationInterrupted
+
+    def interrupted(*args, **kwargs):
+        raise OptimisationInterrupted("annealing interrupted after 12 evaluations; state saved "
+                                      "to x.checkpoint.json", None, "x.checkpoint.json")
+
+    monkeypatch.setattr(study_run, "run_study", interrupted)
+    assert main(["optimise", "1", "--no-progress"]) == 130
+    err = capsys.readouterr().err
+    assert "state saved to x.checkpoint.json" in err and "--resume" in err
+    assert "Traceback" not in err
