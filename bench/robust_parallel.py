@@ -21,8 +21,8 @@ def main(argv=None) -> None:
         MatchedModel,
         RobustEvaluator,
         StudyScore,
-        ThreadedStudyEvaluator,
         perturbed,
+        study_evaluator,
     )
 
     parser = argparse.ArgumentParser(prog="python -m bench.robust_parallel", description=__doc__)
@@ -40,7 +40,7 @@ def main(argv=None) -> None:
         for label, (kind, X) in workloads.items():
             serial = (RobustEvaluator(SerialEvaluator(StudyScore(model, 3))) if kind == 4
                       else SerialEvaluator(StudyScore(model, 1)))
-            threads = ThreadedStudyEvaluator(model, kind, threads=2)
+            threads = study_evaluator(model, kind, threads=2)
             ways = {"serial": serial, "pool": pools[kind], "threads": threads}
             values = {k: ev.evaluate_batch(X) for k, ev in ways.items()}  # also compiles
             assert all(np.array_equal(v, values["serial"]) for v in values.values()), values

@@ -38,7 +38,6 @@ STATUS = {
     TOO_DEEP: "a foot point penetrated the ground beyond the depth bound",
     NO_TAKEOFF: "no takeoff within the time limit",
 }
-_Q = {name: i for i, name in enumerate(eom.COORDINATES)}
 
 
 @njit(cache=True)
@@ -143,10 +142,31 @@ def flight_extrapolated_max(theta, omega, alpha, window=FLIGHT_WINDOW_S) -> floa
     return max(candidates)
 
 
-def takeoff_result(t_end, body, knee, ankle, g, histories=None) -> TakeoffResult:
-    """The result of a takeoff at `t_end` from the body outputs there and the knee and ankle
-    (angle, angular velocity, angular acceleration), in rad."""
-    com_x, com_y, vx, vy, h_z = body[:5]
+# takeoff_outputs' row: BODY_OUTPUTS, then knee and ankle (angle, rate, acceleration; rad)
+_N_BODY = len(eom.BODY_OUTPUTS)
+_KNEE, _ANKLE = eom.COORDINATES.index("theta_knee"), eom.COORDINATES.index("theta_ankle")
+N_TAKEOFF_OUTPUTS = _N_BODY + 6
+
+
+@njit(cache=True)
+def takeoff_outputs(t, y, model, controls, work, out):
+    """What a takeoff result needs at the takeoff state (t, y), into `out`; rhs's
+    auxiliaries there are left in work[-1]."""
+    dy = np.zeros(y.shape[0])
+    rhs(t, y, dy, model, controls, work)
+    body = np.zeros(_N_BODY)
+    eom.body_outputs(y[:NQ], y[NQ:2 * NQ], work[2], model[0], body)  # rhs left r at t
+    out[:_N_BODY] = body
+    for k, j in enumerate((_KNEE, _ANKLE)):
+        out[_N_BODY + 3 * k] = y[j]
+        out[_N_BODY + 3 * k + 1] = y[NQ + j]
+        out[_N_BODY + 3 * k + 2] = dy[NQ + j]
+
+
+def takeoff_result(t_end, row, g, histories=None) -> TakeoffResult:
+    """The result of a takeoff at `t_end` from its `takeoff_outputs` row."""
+    com_x, com_y, vx, vy, h_z = row[:5]
+    knee, ankle = tuple(row[_N_BODY:_N_BODY + 3]), tuple(row[_N_BODY + 3:_N_BODY + 6])
     return TakeoffResult(
         ok=True, status=STATUS[TAKEOFF], contact_time_s=t_end,
         peak_height_m=float(com_y + max(vy, 0.0) ** 2 / (2 * g)),
@@ -198,16 +218,10 @@ class Simulator:
         if status != TAKEOFF:
             return TakeoffResult(ok=False, status=STATUS[status], contact_time_s=t_end,
                                  histories=self._histories(n) if keep_histories else {})
-        # accelerations and auxiliaries at the takeoff state
-        dy = np.zeros(N_STATE)
-        rhs(t_end, y, dy, packed, controls, work)
+        row = np.empty(N_TAKEOFF_OUTPUTS)
+        takeoff_outputs(t_end, y, packed, controls, work, row)
         self.hist_aux[n] = work[-1]
-        r = model.prescribed.at(t_end)
-        out = np.zeros(len(eom.BODY_OUTPUTS))
-        eom.body_outputs(y[:NQ], y[NQ:2 * NQ], r, model.p, out)
-        knee = (y[_Q["theta_knee"]], y[NQ + _Q["theta_knee"]], dy[NQ + _Q["theta_knee"]])
-        ankle = (y[_Q["theta_ankle"]], y[NQ + _Q["theta_ankle"]], dy[NQ + _Q["theta_ankle"]])
-        return takeoff_result(t_end, out, knee, ankle, model.gravity,
+        return takeoff_result(t_end, row, model.gravity,
                               self._histories(n) if keep_histories else {})
 
     def _heel_x(self, y):

@@ -108,13 +108,13 @@ def test_threaded_takeoffs_are_bit_identical_to_serial_runs(match_summary, threa
             assert (b.ok, b.status, b.contact_time_s) == (False, a.status, a.contact_time_s)
 
 
-def test_threaded_robust_score_equals_the_pool_free_reference(match_summary):
-    from highjump.studies.objectives import StudyScore, ThreadedStudyEvaluator
+def test_threaded_robust_score_equals_the_serial_one(match_summary):
+    from highjump.studies.objectives import StudyScore, study_evaluator
 
     model = MatchedModel(match_summary)
     X = _points(model, n_random=1)[[0, -1]]
     reference = RobustEvaluator(SerialEvaluator(StudyScore(model, 3))).evaluate_batch(X)
-    threaded = ThreadedStudyEvaluator(model, 4, threads=2)
+    threaded = study_evaluator(model, 4, threads=2)
     assert threaded.workers == 1  # the annealer sends one point; its four fill the threads
     assert np.array_equal(threaded.evaluate_batch(X), reference)
 

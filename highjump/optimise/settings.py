@@ -73,12 +73,12 @@ class Budget:
 
 
 # Evaluation counts for N = 55 (the paper's 55 activation parameters):
-#   quick     NS=5,  NT=5,   RT=0.5,  per temperature   1,375; MAXEVL    25,000 (~18 temperatures)
-#   standard  NS=10, NT=10,  RT=0.7,  per temperature   5,500; MAXEVL   200,000 (~36 temperatures)
-#   paper     NS=20, NT=275, RT=0.85, per temperature 302,500; MAXEVL 30,000,000 (~99 temperatures)
-# At ~3 ms per simulation and ~1.5x from two speculative threads: quick ~1 min,
-# standard ~10 min (Opt 4: four simulations per evaluation, ~25 min), paper ~17 h if it runs
-# to MAXEVL (Opt 4 ~3 days).
+#   quick     NS=5,  NT=5,   RT=0.5,  per temperature   1,375; MAXEVL    25,000
+#   standard  NS=10, NT=10,  RT=0.7,  per temperature   5,500; MAXEVL   200,000
+#   paper     NS=20, NT=275, RT=0.85, per temperature 302,500; MAXEVL 30,000,000
+# Measured on 2 cores (README): standard Opt 1-3 converged after 25-26 temperatures in 5-6 min,
+# Opt 4 (four simulations per evaluation) after 30 in 17 min; one paper temperature of Opt 1
+# takes 13 min, so a paper run is projected at 12-14 h (Opt 4 28-34 h).
 BUDGETS: dict[str, Budget] = {
     "quick": Budget("quick", ns=5, nt=5, rt=0.5, eps=1e-3, neps=2, maxevl=25_000),
     "standard": Budget("standard", ns=10, nt=10, rt=0.7, eps=1e-4, neps=3, maxevl=200_000),

@@ -85,13 +85,13 @@ class MatchedModel:
         path = Path(match_summary_path)
         try:
             summary = json.loads(path.read_text())
-            self.recording = locate_recording(path, summary["recording"],
-                                              summary.get("recording_sha256"))
+            recording = summary["recording"]
             self.factors = tuple(summary["stiffness_factors"].values())
             self.match_parameters = np.array(list(summary["parameters"].values())[:55])
         except (OSError, ValueError, KeyError) as err:
             raise ValueError(f"{path}: not a readable match summary ({err!r}); run "
                              f"`make match` first") from err
+        self.recording = locate_recording(path, recording, summary.get("recording_sha256"))
         self.summary_path = str(match_summary_path)
         self._match = (MatchObjective(self.recording) if step_s is None
                        else MatchObjective(self.recording, step_s=step_s))
@@ -159,30 +159,22 @@ def perturbed(x: np.ndarray) -> list[np.ndarray]:
 
 
 class ThreadedStudyEvaluator(Evaluator):
-    """Scores a batch of points for optimisation `kind` on Numba threads in this process.
-
-    Opt 1-3: the annealer's speculative batch (one point per thread). Opt 4: one point at a
-    time, its four perturbed simulations side by side, the score their mean Opt 3 score.
-    Thread count does not change any value (each simulation has its own work arrays).
-    """
+    """Scores a batch of points for Opt 1, 2 or 3 on Numba threads in this process (the
+    annealer's speculative batch: one point per thread). The thread count changes no value:
+    each simulation has its own work arrays."""
 
     def __init__(self, model: MatchedModel, kind: int, threads: int = 2):
-        if kind not in (1, 2, 3, 4):
-            raise ValueError(f"optimisation must be 1, 2, 3 or 4, not {kind!r}")
+        if kind not in (1, 2, 3):
+            raise ValueError("ThreadedStudyEvaluator is Opt 1, 2 or 3; Opt 4 is "
+                             "RobustEvaluator over it (study_evaluator)")
         self.model = model
         self.kind = kind
         self.threads = threads
-        self.workers = 1 if kind == 4 else threads
+        self.workers = threads
 
     def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
-        X = np.atleast_2d(np.asarray(X, dtype=np.float64))
-        if self.kind < 4:
-            outs = self.model.outcomes(X, self.kind, self.threads)
-            return np.array([o.score_m for o in outs])
-        stacked = np.array([p for x in X for p in perturbed(x)])
-        outs = self.model.outcomes(stacked, 3, self.threads)
-        scores = np.array([o.score_m for o in outs]).reshape(len(X), len(PERTURBATIONS))
-        return scores.mean(axis=1)
+        outs = self.model.outcomes(np.atleast_2d(X), self.kind, self.threads)
+        return np.array([o.score_m for o in outs])
 
 
 class RobustEvaluator(Evaluator):
@@ -202,3 +194,10 @@ class RobustEvaluator(Evaluator):
 
     def close(self) -> None:
         self.inner.close()
+
+
+def study_evaluator(model: MatchedModel, kind: int, threads: int = 2) -> Evaluator:
+    """Optimisation `kind`'s objective on Numba threads (faster than a process pool:
+    bench.robust_parallel); Opt 4 runs a point's four perturbed simulations side by side."""
+    inner = ThreadedStudyEvaluator(model, min(kind, 3), threads)
+    return RobustEvaluator(inner) if kind == 4 else inner

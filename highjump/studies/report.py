@@ -14,7 +14,7 @@ from highjump.studies.objectives import (
     AM_TOLERANCE_PCT,
     LIMITS_DEG,
     MatchedModel,
-    perturbed,
+    study_evaluator,
 )
 from highjump.studies.tables import _study_x, markdown, write_tables
 from highjump.torque_generators import GENERATOR_NAMES
@@ -41,21 +41,15 @@ def sensitivity(model: MatchedModel, x: np.ndarray) -> list[dict]:
     return sorted(rows, key=lambda r: -r["mean_abs_score_change_m"])
 
 
-def objective_value(model: MatchedModel, x: np.ndarray, kind: int) -> float:
-    """Optimisation `kind`'s objective at x (Opt 4: the mean Opt 3 score of the four
-    perturbed simulations)."""
-    if kind < 4:
-        return model.outcome(x, kind).score_m
-    return float(np.mean([model.outcome(p, 3).score_m for p in perturbed(x)]))
-
-
 def cross_scores(model: MatchedModel, xs: dict) -> dict:
     """Every study's solution scored on every study's objective: {objective: {solution: m}}.
 
     A solution found for a stricter objective that beats a looser objective's own solution
     on the looser objective shows that the looser search stopped short of its optimum.
     """
-    return {i: {j: objective_value(model, xs[j], i) for j in xs} for i in xs}
+    X = np.array([xs[j] for j in xs])
+    return {i: dict(zip(xs, map(float, study_evaluator(model, i).evaluate_batch(X)),
+                        strict=True)) for i in xs}
 
 
 def convergence_checks(cross: dict) -> list[str]:

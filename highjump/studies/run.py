@@ -25,7 +25,7 @@ from highjump.activation import (
     save_activations,
 )
 from highjump.optimise import BUDGETS, anneal, cmaes
-from highjump.studies.objectives import MatchedModel, ThreadedStudyEvaluator, perturbed
+from highjump.studies.objectives import MatchedModel, perturbed, study_evaluator
 
 RESULTS = Path("results")
 # Initial temperature in metres of objective: a trial 1 cm worse is first accepted with
@@ -40,11 +40,6 @@ DESCRIPTIONS = {1: "no constraints", 2: "angular momentum constraint",
 
 def study_dir(kind: int, results=RESULTS) -> Path:
     return Path(results) / "studies" / f"opt{kind}"
-
-
-def make_evaluator(model: MatchedModel, kind: int, workers: int):
-    """Numba threads in this process (faster than a process pool: bench.robust_parallel)."""
-    return ThreadedStudyEvaluator(model, kind, threads=workers)
 
 
 def evaluate_point(model: MatchedModel, kind: int, x: np.ndarray) -> dict:
@@ -89,7 +84,7 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     # checkpoints name their match (and step), so a rerun match refuses stale ones
     problem = hashlib.sha256(Path(match_summary).read_bytes()
                              + repr(model.simulator.step_s).encode()).hexdigest()[:16]
-    evaluator = make_evaluator(model, kind, workers)
+    evaluator = study_evaluator(model, kind, workers)
     try:
         for k, (name, x0) in enumerate(_start_points(kind, model, results)):
             overrides = {"maxevl": evaluations} if evaluations else {}
