@@ -87,6 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
     mat.add_argument("--workers", type=int, default=2,
                      help="processes evaluating trial points side by side")
     mat.add_argument("--start", type=Path, help="activation file to start from")
+    mat.add_argument("--effect", action="append", default=[], metavar="NAME=MAGNITUDE",
+                     help="match the model plus this effect, MAGNITUDE 0..1 across its "
+                     "realistic range (repeatable; `highjump effects`): how far the gap "
+                     "shrinks once the effect is in")
     mat.add_argument("--resume", action="store_true",
                      help="continue the unfinished run in --out's checkpoint.json")
     mat.add_argument("--fresh", action="store_true",
@@ -170,6 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "the angle-driven model (split.json, split.png).")
     dia.add_argument("--match", type=Path, default=Path("results/match/summary.json"),
                      help="the match's summary.json (its recording is located from it)")
+    dia.add_argument("--trial-match", type=Path, action="append", default=[],
+                     metavar="SUMMARY", dest="trial_matches",
+                     help="the match of another trial of the same athlete and track "
+                     "(repeatable): the attribution then shares each effect's magnitude "
+                     "across the trials and holds each trial out in turn")
     dia.add_argument("--out", type=Path, default=Path("results/diagnosis"),
                      help="folder for where.md, where.png and where.json")
     dia.add_argument("--draws", type=int, default=40,
@@ -188,6 +197,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "look-alikes (linearised at the match; about 2 minutes).")
     gv.add_argument("--match", type=Path, default=Path("results/match/summary.json"),
                     help="the match's summary.json")
+    gv.add_argument("--trial-match", type=Path, action="append", default=[],
+                    metavar="SUMMARY", dest="trial_matches",
+                    help="the match of another trial (repeatable): every case records each "
+                    "trial with the same effects, attributed jointly")
     gv.add_argument("--out", type=Path, default=Path("results/gap_validation"),
                     help="folder for gap_validation.md and .json")
     gv.add_argument("--seed", type=int, default=0, help="seed of the cases' noise")

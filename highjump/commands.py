@@ -132,11 +132,13 @@ def plot_activations(args) -> int:
 
 
 def match(args) -> int:
+    from highjump.effects import EffectSet
     from highjump.match.run import run_match
 
+    effects = EffectSet.from_magnitudes(parse_magnitudes(args.effect))
     summary = run_match(args.recording, out_dir=args.out, budget=args.budget, seed=args.seed,
                         workers=args.workers, resume=args.resume, start=args.start,
-                        progress=not args.no_progress, fresh=args.fresh)
+                        progress=not args.no_progress, fresh=args.fresh, effects=effects)
     label = " (SYNTHETIC recording)" if summary["synthetic_recording"] else ""
     print(f"recording: {summary['recording']}{label}")
     if summary["score_pct"] is None:
@@ -151,6 +153,8 @@ def match(args) -> int:
           f"{summary['recorded_peak_height_m']:.3f} m)")
     if summary.get("height_finding"):
         print(f"FINDING: {summary['height_finding']}")
+    if summary.get("effects"):
+        print("effects added to the paper's model: " + ", ".join(summary["effects"]))
     print("stiffness factors: " + ", ".join(f"{k} {v:.2f}"
                                             for k, v in summary["stiffness_factors"].items()))
     print(f"{summary['evaluations']} simulations in {summary['minutes']:.1f} min; "
@@ -209,7 +213,8 @@ def diagnose(args) -> int:
     from highjump.studies.objectives import MatchedModel
 
     out = diagnose(MatchedModel(args.match), args.out, floor_draws=args.draws,
-                   seed=args.seed, split=args.split)
+                   seed=args.seed, split=args.split,
+                   others=[MatchedModel(m) for m in args.trial_matches])
     print(f"where: {out['where']}")
     print(f"which: {out['verdict']}")
     if args.split:
@@ -232,7 +237,8 @@ def gap_validate(args) -> int:
     try:  # the client first: a wrong address fails before the linearisation
         with sweep_client(args.scheduler, args.workers) as client:
             out = gap_validate(MatchedModel(args.match), args.out, seed=args.seed,
-                               client=client, cases_dir=args.cases or args.out / "cases")
+                               client=client, cases_dir=args.cases or args.out / "cases",
+                               others=[MatchedModel(m) for m in args.trial_matches])
     except (SchedulerUnreachable, SweepFailed) as err:
         print(f"highjump: error: {err}", file=sys.stderr)
         return 2

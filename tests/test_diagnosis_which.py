@@ -75,3 +75,16 @@ def test_reports_say_what_was_found():
                               "rows": [{"truth": [], "attributed": [], "top": ["a", "b"],
                                         "visibility": 0.0}]})
     assert "top-1 accuracy on those | 100 %" in md
+
+
+def test_noisy_recordings_are_compared_with_where_they_are_expected(lin):
+    """The processing of noisy landmarks is biased (the mean of noisy copies is not the clean
+    simulation): measured on fresh draws, the residual's mean is ~0.7 floors rms against the
+    clean match and what the draws' own spread leaves against match + bias."""
+    rng = np.random.default_rng(77)
+    draws = np.array([lin.noisy_residual(rng) for _ in range(30)])
+    n = draws.shape[1]
+    corrected = np.linalg.norm(draws.mean(axis=0)) / np.sqrt(n)
+    raw = np.linalg.norm((draws + (lin.reference - lin.s0)).mean(axis=0)) / np.sqrt(n)
+    # the bias came from 20 draws, the mean from 30: sqrt(1/20 + 1/30) = 0.29 floors
+    assert corrected < 0.4 < 0.5 < raw

@@ -77,3 +77,27 @@ def test_truth_is_withheld_from_matching():
         text = path.read_text()
         assert "provenance" not in text and "reference_activations" not in text, path
     assert syn.PROVENANCE.exists()
+
+
+def test_a_match_with_an_effect_is_rebuilt_with_it(tmp_path):
+    """`highjump match --effect`: the summary names the effect, the matched model of the
+    studies re-simulates with it (its stored height, not the paper's model's), and the
+    diagnosis, which tests candidates against the paper's model, refuses it."""
+    from highjump.diagnosis.run import _linearise
+    from highjump.effects import EffectSet
+    from highjump.match.run import write_outputs
+    from highjump.studies.objectives import MatchedModel
+
+    effects = EffectSet.from_magnitudes({"activation_dynamics": 1.0})
+    summary = write_outputs(MatchObjective(DEFAULT_RECORDING, effects=effects), start_point(),
+                            tmp_path, {"budget": "none"})
+    assert summary["effects"] == effects.as_dict()
+    model = MatchedModel(tmp_path / "summary.json")
+    assert model.effects.names == ("activation_dynamics",)
+    x = model.match_parameters
+    assert model.simulator.run(x).peak_height_m == pytest.approx(summary["peak_height_m"],
+                                                                 abs=1e-9)
+    plain = MatchedModel(tmp_path / "summary.json", effects=EffectSet())
+    assert abs(plain.simulator.run(x).peak_height_m - summary["peak_height_m"]) > 1e-3
+    with pytest.raises(ValueError, match="has effects added"):
+        _linearise(model, 2, 0)

@@ -3,10 +3,12 @@
 A `Comparison` fixes the recording, its processing, the time grid (the recorded contact) and
 the noise of every channel and time; `vector(sim, controls)` is a simulation's channels through
 the same sampling and processing, divided by the floor, so that differences are in noise
-units. Decorrelating with the noise covariance as well (`decorrelate=True`, Ledoit-Wolf) is
-available but off: with tens of draws for 180 dimensions the estimate amplifies directions it
-sampled poorly, and on independent noise it gave 2 false alarms in 3 no-effect cases (0 in 3
-without).
+units. `bias` is what the processing does to noise on average (the mean of the noisy copies
+minus the clean simulation, both processed): a noisy recording of the simulation is expected at
+`vector + bias`, not at `vector` (like with like). Decorrelating with the noise covariance
+as well (`decorrelate=True`, Ledoit-Wolf) is available but off: with tens of draws for 180
+dimensions the estimate amplifies directions it sampled poorly, and on independent noise it
+gave 2 false alarms in 3 no-effect cases (0 in 3 without).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class Comparison:
     sigma_m: float          # digitising noise of the draws (m)
     contact_time_s: float   # the simulation's contact time
     decorrelate: np.ndarray | None = None  # Sigma^(-1/2) of the floor-scaled noise
+    bias: np.ndarray | None = None  # whitened mean of (noisy processed - clean processed)
 
     @classmethod
     def build(cls, sim, controls, recorded, processed, draws: int = 40, seed: int = 0,
@@ -54,6 +57,7 @@ class Comparison:
                 dev[c].append(ch[c] - clean[c])
         floor = {c: np.sqrt(np.mean(np.square(dev[c]), axis=0)) for c in CHANNELS}
         out = cls(recorded, processed, t, floor, clean, float(sigma), result.contact_time_s)
+        out.bias = out.whiten({c: np.mean(dev[c], axis=0) for c in CHANNELS})
         if decorrelate:
             x = np.array([out.whiten({c: dev[c][k] for c in CHANNELS}) for k in range(draws)])
             out.decorrelate = _inverse_sqrt(_ledoit_wolf(x))

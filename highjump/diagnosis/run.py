@@ -15,12 +15,40 @@ from highjump.match.objective import read_recording
 
 
 def _linearise(matched, floor_draws: int, seed: int, progress=None):
+    if matched.effects.names:
+        raise ValueError(f"{matched.summary_path}: the match has effects added "
+                         f"({', '.join(matched.effects.names)}); the diagnosis tests candidates "
+                         "against the paper's model: give it a match without --effect")
     sim = matched.simulator
     processed = matched.processed
     recorded = read_recording(matched.recording)
     controls = sim.feasible_controls(matched.match_parameters)
     comp = Comparison.build(sim, controls, recorded, processed, draws=floor_draws, seed=seed)
     return which.Linearisation(comp, sim, controls, matched.factors, progress=progress)
+
+
+def _trial_name(matched) -> str:
+    return Path(str(matched.recording)).stem
+
+
+def linearise_trials(matched, others, floor_draws: int, seed: int, progress=print):
+    """One trial's linearisation, or with `others` (matches of other trials of the same
+    athlete and track) the joint one (highjump.diagnosis.trials)."""
+    from highjump.diagnosis.trials import JointLinearisation
+
+    progress(f"linearising the match of {_trial_name(matched)} (58 parameter and 15 effect "
+             "runs)")
+    lin = _linearise(matched, floor_draws, seed)
+    if not others:
+        return lin
+    lins, names = [lin], [_trial_name(matched)]
+    for other in others:
+        progress(f"linearising the match of {_trial_name(other)}")
+        lins.append(_linearise(other, floor_draws, seed))
+        names.append(_trial_name(other))
+    if len(set(names)) < len(names):
+        raise ValueError(f"the matches name the same trial twice: {names}")
+    return JointLinearisation(lins, names)
 
 
 def verdict(result: dict) -> str:
@@ -36,26 +64,34 @@ def verdict(result: dict) -> str:
 
 
 def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
-             progress=print, split: bool = True, split_draws: int = 24) -> dict:
+             progress=print, split: bool = True, split_draws: int = 24,
+             others=()) -> dict:
     """Where (by channel and phase), which effect (linearised attribution), how far the gap
     shrinks and what the stiffness factors were standing in for; with `split`, the
     angle-driven split (highjump.diagnosis.split: split.json, split.png). Writes
-    diagnosis.json and the where.md/png report into out_dir."""
+    diagnosis.json and the where.md/png report into out_dir. With `others` (matches of other
+    trials of the same athlete and track) the attribution is joint: each effect's magnitude
+    shared by the trials, each trial held out in turn (highjump.diagnosis.trials)."""
+    from highjump.diagnosis.trials import heldout_gaps
+
     table = where(matched, draws=12, seed=seed)
     write_where(out_dir, table)
-    progress("linearising the matched model (58 parameter and 15 effect runs)")
-    lin = _linearise(matched, floor_draws, seed)
+    lin = linearise_trials(matched, others, floor_draws, seed, progress)
     thresholds = which.null_thresholds(lin, null_draws, seed)
-    residual = lin.comparison.recorded_vector() - lin.s0
+    residual = lin.recorded_residual()
     result = which.attribute(lin, residual, thresholds)
     projected = float((lin.project(residual) ** 2).sum())
     ranking = [{"effect": r["candidate"], "gain": r["gain"], "threshold": r["threshold"],
                 "gain_pct": 100 * r["gain"] / projected if projected > 0 else math.nan,
                 "visibility": r["visibility"], "passes": r["passes"],
-                "heldout_gain_pct": None} for r in result["ranking"]]
+                "heldout_gain": r["heldout_gain"], "heldout_gain_pct": r["heldout_gain_pct"],
+                **({"heldout_trials": r["heldout_trials"]} if "heldout_trials" in r else {})}
+               for r in result["ranking"]]
+    trials = getattr(lin, "names", [_trial_name(matched)])
     out = {"recording": str(matched.recording), "where": table["sentence"],
            "where_ranking": table["ranking"][:10], "ranking": ranking,
-           "attributed": result["attributed"],
+           "attributed": result["attributed"], "scales": result["scales"],
+           "trials": trials,
            "gap_before_rms_floor": result["gap_before_rms_floor"],
            "gap_null_refit_rms_floor": result["gap_null_refit_rms_floor"],
            "gap_after_rms_floor": result["gap_after_rms_floor"],
@@ -63,7 +99,21 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
            "verdict": verdict(result),
            "method": "linearised at the match: what activations and stiffness factors can "
                      "absorb is projected out; thresholds from the model's own noisy "
-                     "recordings; one trial (no held-out trial yet)"}
+                     "recordings; " + (
+                         f"{len(trials)} trials, each effect's magnitude shared, each trial "
+                         "held out in turn (a candidate must also reduce the held-out "
+                         "trials' residual)" if len(trials) > 1 else
+                         "one trial (no held-out trial: pass other trials' matches with "
+                         "--trial-match)")}
+    if len(trials) > 1:
+        out["heldout_gaps"] = heldout_gaps(lin, residual, result["attributed"])
+        if result["attributed"]:
+            g = out["heldout_gaps"]
+            out["verdict"] += (" Held out in turn (magnitude from the other trials), the "
+                               "residual no refit absorbs goes " + "; ".join(
+                                   f"{k} {v['gap_null_refit_rms_floor']:.2f} -> "
+                                   f"{v['gap_after_rms_floor']:.2f}" for k, v in g.items())
+                               + " floors.")
     section = ""
     if split:
         out["split"] = _split(matched, out_dir, split_draws, seed, progress)
@@ -88,38 +138,59 @@ def _split(matched, out_dir, draws: int, seed: int, progress) -> dict:
 
 def which_markdown(out: dict, top: int = 8) -> str:
     """The attribution as a section of the diagnosis report."""
+    joint = len(out.get("trials", [])) > 1
     lines = ["", "## Which effect", "", out["verdict"], "",
              "Linearised at the match; gain = how much of the residual no refit of activations "
              "and stiffness factors can absorb the candidate removes (noise floors squared); "
              "threshold from the model's own noisy recordings; visibility = the candidate's "
-             "signature beyond what a refit absorbs (floors).", "",
-             "| candidate | gain | threshold | explains [%] | visibility | attributed |",
-             "|---|---|---|---|---|---|"]
+             "signature beyond what a refit absorbs (floors)."
+             + (f" Trials: {', '.join(out['trials'])}, each effect's magnitude shared; "
+                "held out = the magnitude fitted on the other trials, the gain on the held-out "
+                "one, summed over the trials (a candidate must have a positive held-out gain)."
+                if joint else ""), "",
+             "| candidate | gain | threshold | explains [%] | held out [%] | visibility | "
+             "attributed |", "|---|---|---|---|---|---|---|"]
     for r in out["ranking"][:top]:
+        held = ("-" if r.get("heldout_gain_pct") is None else f"{r['heldout_gain_pct']:.0f}")
         lines.append(f"| {r['effect']} | {r['gain']:.1f} | {r['threshold']:.1f} | "
-                     f"{r['gain_pct']:.0f} | {r['visibility']:.1f} | "
+                     f"{r['gain_pct']:.0f} | {held} | {r['visibility']:.1f} | "
                      f"{'yes' if r['effect'] in out['attributed'] else ''} |")
+    if joint and out.get("heldout_gaps"):
+        lines += ["", "How far the gap shrinks on each held-out trial (rms, noise floors; the "
+                  "attributed effects at the magnitude the other trials give):", "",
+                  "| held-out trial | before any refit | null refit | with the effects |",
+                  "|---|---|---|---|"]
+        lines += [f"| {k} | {v['gap_before_rms_floor']:.2f} | "
+                  f"{v['gap_null_refit_rms_floor']:.2f} | {v['gap_after_rms_floor']:.2f} |"
+                  for k, v in out["heldout_gaps"].items()]
     if out["compensation"]:
         lines += ["", "Stiffness factors, matched and after the linearised refit without and "
-                  "with the attributed effects (what the match's values stood in for):", "",
+                  "with the attributed effects (what the match's values stood in for"
+                  + ("; mean over the trials, their spread max - min in brackets: the track "
+                     "is one, so the spread should shrink once the right effect is in"
+                     if joint else "") + "):", "",
                   "| factor | matched | refit without | refit with |", "|---|---|---|---|"]
-        lines += [f"| {k} | {v['matched']:.2f} | {v['refit_without']:.2f} | "
-                  f"{v['refit_with_effects']:.2f} |" for k, v in out["compensation"].items()]
+        for k, v in out["compensation"].items():
+            cells = [f"{v[c]:.2f}" + (f" ({v['spread'][c]:.2f})" if joint else "")
+                     for c in ("matched", "refit_without", "refit_with_effects")]
+            lines.append(f"| {k} | " + " | ".join(cells) + " |")
     lines += ["", "Look-alikes (cosine >= 0.9): "
               + ("; ".join(" ~ ".join(g) for g in out["look_alikes"]) or "none") + ".", ""]
     return "\n".join(lines)
 
 
 def gap_validate(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
-                 progress=print, client=None, cases_dir=None) -> dict:
+                 progress=print, client=None, cases_dir=None, others=()) -> dict:
     """`highjump gap-validate`: the cases as a sweep (on the Dask `client` if given; each
-    case's result kept in `cases_dir`, so a rerun skips the finished ones)."""
+    case's result kept in `cases_dir`, so a rerun skips the finished ones). With `others`,
+    every case records each trial with the same effects and the attribution is joint."""
     from highjump.diagnosis.validate import validate
 
-    lin = _linearise(matched, floor_draws, seed)
+    lin = linearise_trials(matched, others, floor_draws, seed, progress)
     out = validate(lin, null_draws=null_draws, seed=seed, progress=progress, client=client,
                    cases_dir=cases_dir)
     out["match"] = str(matched.summary_path)
+    out["trials"] = getattr(lin, "names", [_trial_name(matched)])
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "gap_validation.json").write_text(json.dumps(out, indent=1))
@@ -129,9 +200,13 @@ def gap_validate(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, 
 
 def validation_markdown(out: dict) -> str:
     s = out["test"]
-    lines = ["# Gap validation (linearised, at one match)", "",
+    trials = out.get("trials", [])
+    where = (f"at the matches of {len(trials)} trials ({', '.join(trials)}), effects shared"
+             if len(trials) > 1 else "at one match")
+    lines = [f"# Gap validation (linearised, {where})", "",
              "Recordings made by the matched model's own activations plus withheld effects, "
-             "with their own digitising noise; the attribution sees only the recording. "
+             "with their own digitising noise (every trial with the same effects); the "
+             "attribution sees only the recordings. "
              f"Threshold factor {out['threshold_factor']} chosen on a separate calibration set.",
              "", "| measure | value |", "|---|---|",
              f"| test cases | {s['cases']} ({s['no_effect_cases']} without an effect) |",

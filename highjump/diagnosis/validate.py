@@ -14,16 +14,13 @@ signature, beyond what activations and stiffness factors can mimic, is at least
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import math
 import tempfile
 
 import numpy as np
 
 from highjump.diagnosis import which
-from highjump.diagnosis.comparison import variant
 from highjump.distribute import SweepFailed, Task, run_sweep
-from highjump.effects import EffectSet
 
 SHOWABLE_VISIBILITY = 4.0
 FACTORS = (1.5, 2.0, 3.0)  # threshold factors the calibration set chooses from
@@ -59,10 +56,8 @@ def cases(seed0: int, kind: str) -> list[dict]:
 
 def case_residual(lin, case: dict) -> np.ndarray:
     """The case's recording (the matched model plus its effects, with its own noise) minus
-    the matched simulation."""
-    sim = variant(lin.sim, lin.factors, EffectSet.from_magnitudes(case["magnitudes"]))
-    rng = np.random.default_rng(case["seed"])
-    return lin.comparison.noisy_vector(sim, lin.controls, rng) - lin.s0
+    the matched simulation (every trial's, for a joint linearisation)."""
+    return lin.case_residual(case["magnitudes"], case["seed"])
 
 
 def attributed_row(lin, case: dict, residual: np.ndarray, thresholds: dict) -> dict:
@@ -88,22 +83,10 @@ def case_rows(case: dict, threshold_sets: list[dict], linearisation: str, lin) -
     return {"rows": [attributed_row(lin, case, r, th) for th in threshold_sets]}
 
 
-def fingerprint(lin) -> str:
-    """A digest of what a case's result depends on besides its own arguments."""
-    h = hashlib.sha256(",".join(sorted(lin.signatures)).encode())
-    comp = lin.comparison
-    arrays = [lin.s0, lin.J, lin.controls, lin.factors, comp.t, [comp.sigma_m]]
-    arrays += [comp.floor[c] for c in sorted(comp.floor)]
-    arrays += [lin.signatures[n] for n in sorted(lin.signatures)]
-    for a in arrays:
-        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
-    return h.hexdigest()[:16]
-
-
 def _sweep(lin, kind: str, set_cases: list[dict], threshold_sets: list[dict], client,
            cases_dir) -> list[list[dict]]:
     """Each case's rows (one per threshold set), the cases run as a sweep."""
-    fp = fingerprint(lin)
+    fp = lin.fingerprint()
     tasks = [Task(f"{kind}-{k:02d}", case_rows,
                   {"case": c, "threshold_sets": threshold_sets, "linearisation": fp})
              for k, c in enumerate(set_cases)]

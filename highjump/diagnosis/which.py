@@ -22,6 +22,7 @@ refit scores cannot attribute. Here, at the matched model, linearised:
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
@@ -68,6 +69,9 @@ class Linearisation:
         self.s0 = comparison.vector(base, self.controls)
         if self.s0 is None:
             raise ValueError("the matched simulation failed: nothing to linearise")
+        # where a noisy recording of the match is expected: the processing's bias included
+        bias = comparison.bias if comparison.bias is not None else np.zeros_like(self.s0)
+        self.reference = self.s0 + bias
         cols = []
         for i in range(len(self.controls)):
             h = ACTIVATION_STEP * (UPPER_BOUNDS[i] - LOWER_BOUNDS[i])
@@ -101,6 +105,51 @@ class Linearisation:
     def project(self, v: np.ndarray) -> np.ndarray:
         """The part of v that no change of activations or stiffness factors produces."""
         return v - self.U @ (self.U.T @ v)
+
+    def noisy_residual(self, rng) -> np.ndarray:
+        """A recording of the matched model itself (noise only) minus where one is expected."""
+        return self.comparison.noisy_vector(self.base, self.controls, rng) - self.reference
+
+    def case_residual(self, magnitudes: dict, seed: int) -> np.ndarray:
+        """A recording of the matched model plus the effects at `magnitudes` (0..1), with
+        noise of its own seed, minus the match."""
+        sim = variant(self.sim, self.factors, EffectSet.from_magnitudes(magnitudes))
+        rng = np.random.default_rng(seed)
+        return self.comparison.noisy_vector(sim, self.controls, rng) - self.reference
+
+    def recorded_residual(self) -> np.ndarray:
+        """The recording minus where a noisy recording of the match is expected."""
+        return self.comparison.recorded_vector() - self.reference
+
+    def heldout_gains(self, residual: np.ndarray) -> dict:
+        """One trial: no trial to hold out (highjump.diagnosis.trials has them)."""
+        return {}
+
+    def fingerprint(self) -> str:
+        """A digest of what a case's result depends on besides its own arguments."""
+        h = hashlib.sha256(",".join(sorted(self.signatures)).encode())
+        comp = self.comparison
+        arrays = [self.s0, self.reference, self.J, self.controls, self.factors, comp.t,
+                  [comp.sigma_m]]
+        arrays += [comp.floor[c] for c in sorted(comp.floor)]
+        arrays += [self.signatures[n] for n in sorted(self.signatures)]
+        for a in arrays:
+            h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+        return h.hexdigest()[:16]
+
+    def compensation(self, residual: np.ndarray, chosen: list[str]) -> dict:
+        """How the stiffness factors move when the chosen effects join the linear refit: the
+        part of the matched values that stood in for them."""
+        if not chosen:
+            return {}
+        A = np.column_stack([self.J] + [self.signatures[c] for c in chosen])
+        alone, *_ = np.linalg.lstsq(self.J, residual, rcond=None)
+        with_fx, *_ = np.linalg.lstsq(A, residual, rcond=None)
+        k0 = self.J.shape[1] - len(CONTACT_FACTOR_SLOTS)
+        return {name: {"matched": self.factors[i],
+                       "refit_without": self.factors[i] + float(alone[k0 + i]),
+                       "refit_with_effects": self.factors[i] + float(with_fx[k0 + i])}
+                for i, name in enumerate(CONTACT_FACTOR_SLOTS)}
 
 
 def gains(lin: Linearisation, residual: np.ndarray) -> dict[str, dict]:
@@ -141,7 +190,7 @@ def null_gains(lin: Linearisation, draws: int, seed: int) -> dict[str, float]:
     rng = np.random.default_rng(seed + NULL_SEED_OFFSET)
     worst = {n: 0.0 for n in lin.signatures}
     for _ in range(draws):
-        r = lin.comparison.noisy_vector(lin.base, lin.controls, rng) - lin.s0
+        r = lin.noisy_residual(rng)
         for n, g in gains(lin, r).items():
             worst[n] = max(worst[n], g["gain"])
     return worst
@@ -160,41 +209,41 @@ def null_thresholds(lin: Linearisation, draws: int, seed: int) -> dict[str, floa
 
 def attribute(lin: Linearisation, residual: np.ndarray, thresholds: dict[str, float],
               max_effects: int = 2) -> dict:
-    """Ranking, the attributed candidates (greedy) and the gap before and after."""
+    """Ranking, the attributed candidates (greedy) and the gap before and after.
+
+    A candidate passes when its gain beats its threshold and, where other trials are held out
+    (highjump.diagnosis.trials), when its magnitude fitted on the other trials also reduces
+    each held-out trial's residual in sum (held-out gain > 0: noise fitted on some trials
+    makes the others worse on average)."""
+    def passes(gain: dict, held: dict, name: str) -> bool:
+        return (gain[name]["gain"] > thresholds[name]
+                and (not held or held[name]["heldout_gain"] > 0.0))
+
     first = gains(lin, residual)
+    held0 = lin.heldout_gains(residual)
     ranking = sorted(({"candidate": n, **g, "threshold": thresholds[n],
-                       "passes": g["gain"] > thresholds[n]} for n, g in first.items()),
+                       **held0.get(n, {"heldout_gain": None, "heldout_gain_pct": None}),
+                       "passes": passes(first, held0, n)} for n, g in first.items()),
                      key=lambda r: -r["gain"] / max(r["threshold"], 1e-12))
-    chosen, r = [], residual.copy()
+    chosen, scales, r = [], {}, residual.copy()
     for _ in range(max_effects):
         g = gains(lin, r)
-        best = max((n for n in g if n not in chosen and
+        held = lin.heldout_gains(r)
+        best = max((n for n in g if n not in chosen and passes(g, held, n) and
                     not any(n.split(":")[0] == c.split(":")[0] for c in chosen)),
                    key=lambda n: g[n]["gain"] / max(thresholds[n], 1e-12), default=None)
-        if best is None or g[best]["gain"] <= thresholds[best]:
+        if best is None:
             break
         chosen.append(best)
+        scales[best] = float(g[best]["scale"])
         r = r - g[best]["scale"] * lin.signatures[best]
     n = len(residual)
     null = lin.project(residual)
     after = lin.project(r)
     return {"ranking": ranking, "attributed": chosen,
+            "scales": scales,
             "gap_before_rms_floor": float(np.linalg.norm(residual) / math.sqrt(n)),
             "gap_null_refit_rms_floor": float(np.linalg.norm(null) / math.sqrt(n)),
             "gap_after_rms_floor": float(np.linalg.norm(after) / math.sqrt(n)),
-            "compensation": compensation(lin, residual, chosen)}
+            "compensation": lin.compensation(residual, chosen)}
 
-
-def compensation(lin: Linearisation, residual: np.ndarray, chosen: list[str]) -> dict:
-    """How the stiffness factors move when the chosen effects join the linear refit: the
-    part of the matched values that stood in for them."""
-    if not chosen:
-        return {}
-    A = np.column_stack([lin.J] + [lin.signatures[c] for c in chosen])
-    alone, *_ = np.linalg.lstsq(lin.J, residual, rcond=None)
-    with_fx, *_ = np.linalg.lstsq(A, residual, rcond=None)
-    k0 = lin.J.shape[1] - len(CONTACT_FACTOR_SLOTS)
-    return {name: {"matched": lin.factors[i],
-                   "refit_without": lin.factors[i] + float(alone[k0 + i]),
-                   "refit_with_effects": lin.factors[i] + float(with_fx[k0 + i])}
-            for i, name in enumerate(CONTACT_FACTOR_SLOTS)}

@@ -38,12 +38,14 @@ def start_point(activations_path=None) -> np.ndarray:
 
 def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quick", seed=0,
               workers=2, resume=False, start=None, progress=True, athlete=None,
-              fresh=False) -> dict:
-    """Anneal the match; refuses to start over on an unfinished checkpoint unless `fresh`."""
+              fresh=False, effects=None) -> dict:
+    """Anneal the match; refuses to start over on an unfinished checkpoint unless `fresh`.
+    `effects` (an EffectSet) are added to the paper's model; the summary names them, so the
+    matched model of the studies and the diagnosis is rebuilt with them."""
     out = Path(out_dir)
     refuse_to_overwrite([out / "checkpoint.json"], resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
-    objective = MatchObjective(recording, athlete)
+    objective = MatchObjective(recording, athlete, effects=effects)
     objective.build()  # a bad recording or athlete file fails here, with its message
     x0 = start_point(start)
     settings = BUDGETS[budget].settings(len(x0), T0)
@@ -54,7 +56,9 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     try:
         result = anneal(evaluator, x0, LOWER, UPPER, settings, seed=seed,
                         checkpoint=checkpoint, resume=checkpoint if resume else None,
-                        progress=progress, tag=f"match:{Path(recording).name}",
+                        progress=progress,
+                        tag=f"match:{Path(recording).name}" + "".join(
+                            f"+{n}" for n in objective.effects.names),
                         show_best=lambda f: f"score {-f:.2f} %")
     finally:
         close = getattr(evaluator, "close", None)
@@ -128,6 +132,7 @@ def write_outputs(objective: MatchObjective, x: np.ndarray, out: Path, run_info:
         "stiffness_factors": dict(zip(STIFFNESS_NAMES, map(float, x[55:]), strict=True)),
         "parameters": dict(zip(PARAMETER_NAMES, map(float, x), strict=True)),
         "status": res.status,
+        "effects": objective.effects.as_dict(),
         **run_info,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from highjump.effects import EffectSet
 from highjump.match.objective import MatchObjective
 from highjump.match.run import locate_recording
 from highjump.optimise import Evaluator
@@ -97,6 +98,9 @@ class MatchedModel:
             raise ValueError(f"{path}: not a readable match summary ({err!r}); run "
                              f"`make match` first") from err
         self.recording = locate_recording(path, recording, summary.get("recording_sha256"))
+        if effects is None:  # the effects the match was made with (none: the paper's model)
+            effects = EffectSet.from_dict(summary.get("effects") or {},
+                                          f"{path}: key 'effects'")
         self.summary_path = str(match_summary_path)
         kwargs = {} if step_s is None else {"step_s": step_s}
         self._match = MatchObjective(self.recording, effects=effects, **kwargs)
@@ -113,6 +117,11 @@ class MatchedModel:
             sim.model.set_contact_factors(self.factors)
             self._ready = True
         return sim
+
+    @property
+    def effects(self) -> EffectSet:
+        """What the match added to the paper's model (empty: the paper's model)."""
+        return self._match.effects
 
     @property
     def processed(self):
