@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 # RESUME=1 continues interrupted runs, FRESH=1 starts over on their checkpoints
 RUN_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh)
 
-.PHONY: setup derive simulate recording match tables study study-standard test lint bench convergence figures clean diagnose gap-validate
+.PHONY: setup derive simulate recording match match-trials tables study study-standard test lint bench convergence figures clean diagnose gap-validate
 
 setup: $(STAMP)
 
@@ -54,12 +54,21 @@ study-standard: $(STAMP)
 	    --match $(STD)/match/summary.json --repeat-evaluations 8000 $(RUN_FLAGS)
 	$(VENV)/bin/highjump report --results $(STD)
 
-# the gap diagnosis of the shipped recording, and its check on withheld-effect recordings
+# the gap diagnosis of the shipped recording, and its check on withheld-effect recordings;
+# with the other trials matched (make match-trials, about 6 min) both run on all three trials
+# jointly (effects shared, each trial held out); TRIALS= lists other matches by hand
+REC = highjump/data/recordings
+TRIALS ?= $(wildcard results/match_fast/summary.json results/match_slow/summary.json)
+TRIAL_FLAGS = $(foreach t,$(TRIALS),--trial-match $(t))
+match-trials: $(STAMP)
+	$(VENV)/bin/highjump match --recording $(REC)/trial_fast.csv --budget quick --out results/match_fast $(RUN_FLAGS)
+	$(VENV)/bin/highjump match --recording $(REC)/trial_slow.csv --budget quick --out results/match_slow $(RUN_FLAGS)
+
 diagnose: $(STAMP)
-	$(VENV)/bin/highjump diagnose --match $(or $(MATCH),results/match/summary.json)
+	$(VENV)/bin/highjump diagnose --match $(or $(MATCH),results/match/summary.json) $(TRIAL_FLAGS)
 
 gap-validate: $(STAMP)
-	$(VENV)/bin/highjump gap-validate --match $(or $(MATCH),results/match/summary.json)
+	$(VENV)/bin/highjump gap-validate --match $(or $(MATCH),results/match/summary.json) $(TRIAL_FLAGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check highjump derive tests bench

@@ -204,6 +204,12 @@ def build_parser() -> argparse.ArgumentParser:
     gv.add_argument("--out", type=Path, default=Path("results/gap_validation"),
                     help="folder for gap_validation.md and .json")
     gv.add_argument("--seed", type=int, default=0, help="seed of the cases' noise")
+    gv.add_argument("--rematch", action="store_true",
+                    help="end to end instead: for each of a few cases write SYNTHETIC "
+                    "recordings of all three trials with its withheld effects, match every "
+                    "trial from the starting guess (quick budget) and diagnose the matches "
+                    "jointly (highjump.validation.gap_rematch; about 10 min a case on 2 cores; "
+                    "--match is not used)")
     gv.add_argument("--cases", type=Path, metavar="DIR",
                     help="folder for each case's result, written as it finishes; a rerun "
                     "skips the cases done (default: OUT/cases)")

@@ -21,6 +21,7 @@ class LinearTrial:
         self.signatures = {k: np.asarray(v, dtype=float) for k, v in signatures.items()}
         self.s0 = np.zeros(self.J.shape[0])
         self.factors = tuple(factors)
+        self.controls = np.zeros(max(self.J.shape[1] - len(self.factors), 0))
         self.seed = seed
 
     project = which.Linearisation.project
@@ -36,6 +37,10 @@ class LinearTrial:
 
     def fingerprint(self):
         return f"linear-{self.seed}"
+
+    def bounded_refit(self, residual, effects=()):  # unbounded: the stand-in has no ranges
+        A = np.column_stack([self.J] + [self.signatures[n] for n in effects])
+        return np.linalg.lstsq(A, residual, rcond=None)[0]
 
 
 def _trials(n_trials=3, n=60, k=10, seed=0):
@@ -164,3 +169,13 @@ def test_shared_effect_in_real_trials_is_named_and_generalises(shipped_joint):
     alarms = [bool(which.attribute(joint, joint.case_residual({}, seed),
                                    thresholds)["attributed"]) for seed in range(4, 14)]
     assert sum(alarms) <= 1  # issue 9's goal: false alarms <= 10 % (measured: 1 of 10)
+
+
+def test_the_joint_attribution_is_json(shipped_joint):
+    import json
+
+    thresholds = which.null_thresholds(shipped_joint, 4, 0)
+    r = shipped_joint.case_residual({"biarticular_coupling": 0.5}, 3)
+    result = which.attribute(shipped_joint, r, thresholds)
+    json.dumps({**result, "heldout_gaps": heldout_gaps(shipped_joint, r,
+                                                       result["attributed"])})

@@ -88,3 +88,19 @@ def test_noisy_recordings_are_compared_with_where_they_are_expected(lin):
     raw = np.linalg.norm((draws + (lin.reference - lin.s0)).mean(axis=0)) / np.sqrt(n)
     # the bias came from 20 draws, the mean from 30: sqrt(1/20 + 1/30) = 0.29 floors
     assert corrected < 0.4 < 0.5 < raw
+
+
+def test_the_compensating_refit_keeps_the_factors_in_the_matchs_range(lin, thresholds):
+    """The linear refit behind the compensation table is bounded like the match: unbounded,
+    the stiffness factors went to -1.3 and +2.7."""
+    r = lin.case_residual({"biarticular_coupling": 0.5}, 3)
+    comp = lin.compensation(r, ["biarticular_coupling"])
+    lo, hi = which.FACTOR_BOUNDS
+    for v in comp.values():
+        assert lo - 1e-9 <= v["refit_without"] <= hi + 1e-9
+        assert lo - 1e-9 <= v["refit_with_effects"] <= hi + 1e-9
+    step = lin.bounded_refit(r)
+    x = np.concatenate([lin.controls, lin.factors]) + step
+    from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
+    assert np.all(x[:55] >= np.minimum(LOWER_BOUNDS, lin.controls) - 1e-9)
+    assert np.all(x[:55] <= np.maximum(UPPER_BOUNDS, lin.controls) + 1e-9)

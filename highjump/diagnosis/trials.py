@@ -91,8 +91,8 @@ class JointLinearisation:
                 rest = np.arange(len(self.trials)) != h
                 den = norms[rest].sum()
                 c = min(max(0.0, dots[rest].sum() / den), MAX_SCALE) if den > 0 else 0.0
-                per_trial[trial] = {"scale": c,
-                                    "gain": 2.0 * c * dots[h] - c * c * norms[h]}
+                per_trial[trial] = {"scale": float(c),
+                                    "gain": float(2.0 * c * dots[h] - c * c * norms[h])}
             g = sum(v["gain"] for v in per_trial.values())
             out[name] = {"heldout_gain": g,
                          "heldout_gain_pct": 100.0 * g / total if total > 0 else math.nan,
@@ -100,8 +100,8 @@ class JointLinearisation:
         return out
 
     def compensation(self, residual: np.ndarray, chosen: list[str]) -> dict:
-        """Each trial's stiffness factors after its linear refit without and with the chosen
-        effects (at one shared scale), and their spread (max - min) across trials."""
+        """Each trial's stiffness factors after its bounded linear refit without and with the
+        chosen effects (at one shared scale), and their spread (max - min) across trials."""
         if not chosen:
             return {}
         parts = self.split(residual)
@@ -109,10 +109,10 @@ class JointLinearisation:
         per_factor = {name: {"matched": [], "refit_without": [], "refit_with_effects": []}
                       for name in CONTACT_FACTOR_SLOTS}
         for t, r in zip(self.trials, parts, strict=True):
-            k0 = t.J.shape[1] - len(CONTACT_FACTOR_SLOTS)
+            k0 = len(t.controls)
             effect = sum((scale[c] * t.signatures[c] for c in chosen), np.zeros_like(r))
-            alone, *_ = np.linalg.lstsq(t.J, r, rcond=None)
-            with_fx, *_ = np.linalg.lstsq(t.J, r - effect, rcond=None)
+            alone = t.bounded_refit(r)
+            with_fx = t.bounded_refit(r - effect)
             for i, name in enumerate(CONTACT_FACTOR_SLOTS):
                 per_factor[name]["matched"].append(t.factors[i])
                 per_factor[name]["refit_without"].append(t.factors[i] + float(alone[k0 + i]))

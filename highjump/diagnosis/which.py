@@ -38,6 +38,7 @@ LOOK_ALIKE_COSINE = 0.9
 MAX_SCALE = 2.0          # largest multiple of a candidate's signature an attribution may use
 ACTIVATION_STEP = 0.01   # of each parameter's range
 FACTOR_STEP = 0.02       # relative, stiffness factors
+FACTOR_BOUNDS = (0.5, 1.5)  # the match's range of the stiffness factors
 
 
 def candidates() -> dict[str, dict[str, float]]:
@@ -139,17 +140,34 @@ class Linearisation:
 
     def compensation(self, residual: np.ndarray, chosen: list[str]) -> dict:
         """How the stiffness factors move when the chosen effects join the linear refit: the
-        part of the matched values that stood in for them."""
+        part of the matched values that stood in for them. The refits are bounded like the
+        match (every parameter within its range): unbounded, the least-squares step moves the
+        factors far outside 0.5-1.5 along directions the activations nearly share."""
         if not chosen:
             return {}
-        A = np.column_stack([self.J] + [self.signatures[c] for c in chosen])
-        alone, *_ = np.linalg.lstsq(self.J, residual, rcond=None)
-        with_fx, *_ = np.linalg.lstsq(A, residual, rcond=None)
-        k0 = self.J.shape[1] - len(CONTACT_FACTOR_SLOTS)
+        alone = self.bounded_refit(residual)
+        scales = self.bounded_refit(residual, chosen)[len(self.controls) + len(self.factors):]
+        effect = sum((c * self.signatures[n] for c, n in zip(scales, chosen, strict=True)),
+                     np.zeros_like(residual))
+        with_fx = self.bounded_refit(residual - effect)
+        k0 = len(self.controls)
         return {name: {"matched": self.factors[i],
                        "refit_without": self.factors[i] + float(alone[k0 + i]),
                        "refit_with_effects": self.factors[i] + float(with_fx[k0 + i])}
                 for i, name in enumerate(CONTACT_FACTOR_SLOTS)}
+
+    def bounded_refit(self, residual: np.ndarray, effects: list[str] = ()) -> np.ndarray:
+        """The linear refit of `residual` by the 55 activations, 3 factors (and the scales of
+        `effects`, 0..MAX_SCALE), each parameter kept within its bounds."""
+        from scipy.optimize import lsq_linear
+
+        x = np.concatenate([self.controls, self.factors])
+        lo = np.concatenate([LOWER_BOUNDS, np.full(len(self.factors), FACTOR_BOUNDS[0])]) - x
+        hi = np.concatenate([UPPER_BOUNDS, np.full(len(self.factors), FACTOR_BOUNDS[1])]) - x
+        A = np.column_stack([self.J] + [self.signatures[n] for n in effects])
+        lo = np.concatenate([np.minimum(lo, 0.0), np.zeros(len(effects))])
+        hi = np.concatenate([np.maximum(hi, 0.0), np.full(len(effects), MAX_SCALE)])
+        return lsq_linear(A, residual, bounds=(lo, hi)).x
 
 
 def gains(lin: Linearisation, residual: np.ndarray) -> dict[str, dict]:
@@ -216,8 +234,8 @@ def attribute(lin: Linearisation, residual: np.ndarray, thresholds: dict[str, fl
     each held-out trial's residual in sum (held-out gain > 0: noise fitted on some trials
     makes the others worse on average)."""
     def passes(gain: dict, held: dict, name: str) -> bool:
-        return (gain[name]["gain"] > thresholds[name]
-                and (not held or held[name]["heldout_gain"] > 0.0))
+        return bool(gain[name]["gain"] > thresholds[name]
+                    and (not held or held[name]["heldout_gain"] > 0.0))
 
     first = gains(lin, residual)
     held0 = lin.heldout_gains(residual)

@@ -38,17 +38,19 @@ def start_point(activations_path=None) -> np.ndarray:
 
 def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quick", seed=0,
               workers=2, resume=False, start=None, progress=True, athlete=None,
-              fresh=False, effects=None) -> dict:
+              fresh=False, effects=None, evaluations=None) -> dict:
     """Anneal the match; refuses to start over on an unfinished checkpoint unless `fresh`.
     `effects` (an EffectSet) are added to the paper's model; the summary names them, so the
-    matched model of the studies and the diagnosis is rebuilt with them."""
+    matched model of the studies and the diagnosis is rebuilt with them. `evaluations` caps
+    the budget's schedule (tests of the pipeline)."""
     out = Path(out_dir)
     refuse_to_overwrite([out / "checkpoint.json"], resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
     objective = MatchObjective(recording, athlete, effects=effects)
     objective.build()  # a bad recording or athlete file fails here, with its message
     x0 = start_point(start)
-    settings = BUDGETS[budget].settings(len(x0), T0)
+    settings = BUDGETS[budget].settings(
+        len(x0), T0, **({} if evaluations is None else {"maxevl": int(evaluations)}))
     evaluator = PoolEvaluator(objective, workers=workers) if workers > 1 else \
         SerialEvaluator(objective)
     checkpoint = out / "checkpoint.json"

@@ -1,0 +1,124 @@
+"""The gap diagnosis checked end to end: each case's recordings made, matched and diagnosed.
+
+The linearised validation (highjump.diagnosis.validate) makes each case from the matched
+model's own activations, so the match never had to absorb the effect. Here, as a user would
+meet it: every case is a set of SYNTHETIC recordings of all trials (`highjump synthesize`: the
+reference athlete's activations, the paper's model plus the case's withheld effects, its own
+noise seed), each trial is matched from the starting guess (`highjump match`, the budget's
+schedule), and `highjump diagnose`'s joint attribution runs on the matches. This harness knows
+the truth because it wrote it; the diagnosis it calls sees only the recordings and matches.
+
+Each case is a task of a sweep (highjump.distribute): its recordings, matches and row are kept
+under OUT/cases/, a rerun skips what is done, and cases can run side by side on Dask.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from highjump.diagnosis import which
+from highjump.diagnosis.run import linearise_trials
+from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, score
+from highjump.distribute import SweepFailed, Task, run_sweep
+from highjump.match.run import run_match
+from highjump.recording.withheld import synthesize_withheld
+from highjump.studies.objectives import MatchedModel
+
+TRIALS = ("main", "fast", "slow")
+# two without an effect, the one visible at one trial, one that three trials make visible
+CASES = (
+    {"truth": [], "magnitudes": {}, "seed": 101},
+    {"truth": [], "magnitudes": {}, "seed": 102},
+    {"truth": ["biarticular_coupling"], "magnitudes": {"biarticular_coupling": 0.5},
+     "seed": 103},
+    {"truth": ["force_length:low"], "magnitudes": {"force_length": 0.0}, "seed": 104},
+)
+
+
+def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
+             trials=TRIALS, floor_draws: int = 40, null_draws: int = 24,
+             threshold_factor: float = which.THRESHOLD_FACTOR) -> dict:
+    """One case: recordings, a match of every trial, the joint attribution."""
+    folder = Path(folder)
+    recordings = folder / "recording"
+    synthesize_withheld(case["magnitudes"], case["seed"], recordings, trials=list(trials))
+    summaries = []
+    for trial in trials:
+        out = folder / f"match_{trial}"
+        if not (out / "summary.json").exists():
+            run_match(recordings / f"trial_{trial}.csv", out_dir=out, budget=budget, seed=0,
+                      workers=1, progress=False, fresh=True, evaluations=evaluations)
+        summaries.append(out / "summary.json")
+    models = [MatchedModel(s) for s in summaries]
+    lin = linearise_trials(models[0], models[1:], floor_draws, 0, progress=lambda _: None)
+    thresholds = which.thresholds_from(which.null_gains(lin, null_draws, 0), threshold_factor)
+    result = which.attribute(lin, lin.recorded_residual(), thresholds)
+    truth = sum((lin.signatures[c] for c in case["truth"]), np.zeros_like(lin.s0))
+    visibility = float(np.linalg.norm(lin.project(truth))) if case["truth"] else 0.0
+    ranked = [r["candidate"] for r in result["ranking"]]
+    scores = [json.loads(Path(s).read_text())["score_pct"] for s in summaries]
+    return {**case, "attributed": result["attributed"], "top": ranked[:2],
+            "visibility": visibility, "showable": visibility >= SHOWABLE_VISIBILITY,
+            "match_scores_pct": scores,
+            "gap_before": result["gap_before_rms_floor"],
+            "gap_null": result["gap_null_refit_rms_floor"],
+            "gap_after": result["gap_after_rms_floor"]}
+
+
+def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=None,
+                     trials=TRIALS, client=None, floor_draws: int = 40,
+                     null_draws: int = 24) -> dict:
+    """Every case end to end; writes OUT/gap_rematch.json and .md and returns the JSON."""
+    out_dir = Path(out_dir)
+    cases_dir = out_dir / "cases"
+    cases_dir.mkdir(parents=True, exist_ok=True)
+    tasks = [Task(f"case-{k:02d}", run_case,
+                  {"case": dict(c), "folder": str(cases_dir / f"case-{k:02d}"),
+                   "budget": budget, "evaluations": evaluations, "trials": list(trials),
+                   "floor_draws": floor_draws, "null_draws": null_draws})
+             for k, c in enumerate(cases)]
+    swept = run_sweep(tasks, cases_dir, client=client,
+                      desc="gap validation end to end (synthesize, match, diagnose)")
+    if not swept.ok:
+        raise SweepFailed(f"{len(swept.failed)} cases failed: " + "; ".join(
+            f"{k}: {v}" for k, v in swept.failed.items()) + f" (rerun to retry; {cases_dir})")
+    rows = swept.results
+    out = {"budget": budget, "evaluations": evaluations, "trials": list(trials),
+           "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows}
+    (out_dir / "gap_rematch.json").write_text(json.dumps(out, indent=1))
+    (out_dir / "gap_rematch.md").write_text(markdown(out))
+    return out
+
+
+def markdown(out: dict) -> str:
+    s = out["test"]
+    lines = ["# Gap validation end to end (each case synthesized, matched, diagnosed)", "",
+             f"Each case: SYNTHETIC recordings of the trials {', '.join(out['trials'])} "
+             "(the reference activations, the paper's model plus the withheld effects), each "
+             f"trial matched from the starting guess (`{out['budget']}` budget"
+             + (f", capped at {out['evaluations']} evaluations" if out["evaluations"] else "")
+             + "), the joint attribution on the matches (threshold factor "
+             f"{out['threshold_factor']}).", "",
+             "| measure | value |", "|---|---|",
+             f"| cases | {s['cases']} ({s['no_effect_cases']} without an effect) |",
+             f"| cases the data can show (visibility >= {SHOWABLE_VISIBILITY:g}) | "
+             f"{s['showable_cases']} |",
+             f"| top-1 on those | {_pct(s['top1_accuracy'])} |",
+             f"| false alarms on no-effect cases | {_pct(s['false_alarm_rate'])} |",
+             f"| cases attributed to a wrong effect | {_pct(s['wrong_effect_rate'])} |", "",
+             "| truth | attributed | top two | visibility | match scores [%] | gap: null "
+             "refit -> with the effects [floors] |", "|---|---|---|---|---|---|"]
+    for r in out["rows"]:
+        lines.append(f"| {', '.join(r['truth']) or 'none'} | "
+                     f"{', '.join(r['attributed']) or '-'} | {', '.join(r['top'])} | "
+                     f"{r['visibility']:.1f} | "
+                     + " / ".join(f"{v:.2f}" for v in r["match_scores_pct"])
+                     + f" | {r['gap_null']:.2f} -> {r['gap_after']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _pct(x: float) -> str:
+    return "-" if x != x else f"{100 * x:.0f} %"
