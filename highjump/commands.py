@@ -233,40 +233,24 @@ def gap_validate(args) -> int:
     from highjump.diagnosis.run import gap_validate
     from highjump.distribute import SchedulerUnreachable, SweepFailed, sweep_client
     from highjump.studies.objectives import MatchedModel
-
-    if args.rematch:
-        return _gap_validate_rematch(args)
-    try:  # the client first: a wrong address fails before the linearisation
-        with sweep_client(args.scheduler, args.workers) as client:
-            out = gap_validate(MatchedModel(args.match), args.out, seed=args.seed,
-                               client=client, cases_dir=args.cases or args.out / "cases",
-                               others=[MatchedModel(m) for m in args.trial_matches])
-    except (SchedulerUnreachable, SweepFailed) as err:
-        print(f"highjump: error: {err}", file=sys.stderr)
-        return 2
-    s = out["test"]
-    print(f"{s['cases']} test cases: top-1 {100 * s['top1_accuracy']:.0f} % and top-2 "
-          f"{100 * s['top2_accuracy']:.0f} % on the {s['showable_cases']} the data can show, "
-          f"false alarms {100 * s['false_alarm_rate']:.0f} %")
-    print(f"wrote {args.out}/gap_validation.md and gap_validation.json")
-    return 0
-
-
-def _gap_validate_rematch(args) -> int:
-    import sys
-
-    from highjump.distribute import SchedulerUnreachable, SweepFailed, sweep_client
     from highjump.validation.gap_rematch import validate_rematch
 
-    try:
+    try:  # the client first: a wrong address fails before the linearisation
         with sweep_client(args.scheduler, args.workers) as client:
-            out = validate_rematch(args.out, client=client)
+            if args.rematch:
+                out = validate_rematch(args.out, client=client)
+                kind, name = "cases end to end", "gap_rematch"
+            else:
+                out = gap_validate(MatchedModel(args.match), args.out, seed=args.seed,
+                                   client=client, cases_dir=args.cases or args.out / "cases",
+                                   others=[MatchedModel(m) for m in args.trial_matches])
+                kind, name = "test cases", "gap_validation"
     except (SchedulerUnreachable, SweepFailed) as err:
         print(f"highjump: error: {err}", file=sys.stderr)
         return 2
     s = out["test"]
-    print(f"{s['cases']} cases end to end: top-1 {100 * s['top1_accuracy']:.0f} % on the "
-          f"{s['showable_cases']} the data can show, false alarms "
-          f"{100 * s['false_alarm_rate']:.0f} %")
-    print(f"wrote {args.out}/gap_rematch.md and gap_rematch.json")
+    print(f"{s['cases']} {kind}: top-1 {100 * s['top1_accuracy']:.0f} % and top-2 "
+          f"{100 * s['top2_accuracy']:.0f} % on the {s['showable_cases']} the data can show, "
+          f"false alarms {100 * s['false_alarm_rate']:.0f} %")
+    print(f"wrote {args.out}/{name}.md and {name}.json")
     return 0

@@ -58,3 +58,20 @@ def test_cli_names_a_bad_effect_without_a_traceback(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 2 and "unknown effect 'nope'" in run.stderr
     assert "Traceback" not in run.stderr
+
+
+def test_a_softer_track_changes_the_contact_and_is_in_the_truth(two_folders, tmp_path):
+    """The shipped recordings' track (stiffness factors 0.69 / 0.99 / 0.63) as an option: the
+    same noise, landmarks moved in contact (by at most 2.7 mm: the track is nearly invisible
+    in the kinematics, less than the 3 mm digitising noise)."""
+    base, _, _ = two_folders
+    track = {"heel_vertical_stiffness_factor": 0.69, "toe_vertical_stiffness_factor": 0.99,
+             "horizontal_stiffness_factor": 0.63}
+    truth = synthesize_withheld({}, 7, tmp_path, trials=["main"], track=track)
+    assert truth["track"] == track
+    assert tomllib.loads((tmp_path / TRUTH_FILE).read_text())["track"] == track
+    a = read_csv(base / "none" / "trial_main.csv")
+    b = read_csv(tmp_path / "trial_main.csv")
+    np.testing.assert_array_equal(a.xy_m[:a.touchdown_frame], b.xy_m[:b.touchdown_frame])
+    n = min(a.takeoff_frame, b.takeoff_frame)
+    assert 0.001 < np.abs(a.xy_m[a.touchdown_frame:n] - b.xy_m[b.touchdown_frame:n]).max()

@@ -25,8 +25,10 @@ TRUTH_FILE = "truth.toml"
 
 
 def synthesize_withheld(magnitudes: dict[str, float], seed: int, out_dir, c3d: bool = False,
-                        trials=None) -> dict:
-    """Write the recordings and truth.toml; returns the truth (what was written)."""
+                        trials=None, track=None) -> dict:
+    """Write the recordings and truth.toml; returns the truth (what was written). `track`:
+    foot-ground stiffness factors of the track (highjump.runtime.model CONTACT_FACTOR_SLOTS
+    names; None: the athlete file's stiffnesses, all factors 1)."""
     from highjump.recording.c3d_write import write_c3d
     from highjump.recording.csv_format import write_csv
 
@@ -41,7 +43,7 @@ def synthesize_withheld(magnitudes: dict[str, float], seed: int, out_dir, c3d: b
     for name in names:
         trial = provenance["trials"][name]
         sim = Scenario(touchdown=(DATA / trial["touchdown"]).resolve(), step_s=rec["step_s"],
-                       effects=effects).simulator()
+                       effects=effects, contact_factors=dict(track or {})).simulator()
         activations = load_activations(DATA / f"reference_activations_{name}.toml")
         # the description names no effect: the recording must not give the answer away
         recording = recording_of(sim, name, rec, activations, rng,
@@ -59,7 +61,9 @@ def synthesize_withheld(magnitudes: dict[str, float], seed: int, out_dir, c3d: b
         "seed": seed,
         "magnitudes": dict(magnitudes),
         "effects": effects.as_dict(),
-        "model": "the paper's model (athlete file, its contact stiffnesses) plus the effects",
+        "model": "the paper's model (athlete file, its contact stiffnesses"
+                 + (" times the track's factors" if track else "") + ") plus the effects",
+        "track": dict(track or {}),
         "activations": {n: f"highjump/data/recordings/reference_activations_{n}.toml"
                         for n in names},
         "trials": written,

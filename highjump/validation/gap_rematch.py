@@ -15,6 +15,7 @@ under OUT/cases/, a rerun skips what is done, and cases can run side by side on 
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -24,10 +25,13 @@ from highjump.diagnosis.run import linearise_trials
 from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, score
 from highjump.distribute import SweepFailed, Task, run_sweep
 from highjump.match.run import run_match
+from highjump.recording.synthesize import PROVENANCE
 from highjump.recording.withheld import synthesize_withheld
 from highjump.studies.objectives import MatchedModel
 
 TRIALS = ("main", "fast", "slow")
+SHIPPED_TRACK = {k: v for k, v in tomllib.loads(PROVENANCE.read_text())["track"].items()
+                 if k != "source"}
 # two without an effect, the one visible at one trial, one that three trials make visible
 CASES = (
     {"truth": [], "magnitudes": {}, "seed": 101},
@@ -35,6 +39,11 @@ CASES = (
     {"truth": ["biarticular_coupling"], "magnitudes": {"biarticular_coupling": 0.5},
      "seed": 103},
     {"truth": ["force_length:low"], "magnitudes": {"force_length": 0.0}, "seed": 104},
+    # the shipped recordings' situation: their track's stiffness factors (provenance.toml,
+    # from the paper's match), without and with an activation lag like theirs
+    {"truth": [], "magnitudes": {}, "seed": 105, "track": SHIPPED_TRACK},
+    {"truth": ["activation_dynamics"], "magnitudes": {"activation_dynamics": 0.5},
+     "seed": 106, "track": SHIPPED_TRACK},
 )
 
 
@@ -44,7 +53,8 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
     """One case: recordings, a match of every trial, the joint attribution."""
     folder = Path(folder)
     recordings = folder / "recording"
-    synthesize_withheld(case["magnitudes"], case["seed"], recordings, trials=list(trials))
+    synthesize_withheld(case["magnitudes"], case["seed"], recordings, trials=list(trials),
+                        track=case.get("track"))
     summaries = []
     for trial in trials:
         out = folder / f"match_{trial}"
@@ -112,7 +122,8 @@ def markdown(out: dict) -> str:
              "| truth | attributed | top two | visibility | match scores [%] | gap: null "
              "refit -> with the effects [floors] |", "|---|---|---|---|---|---|"]
     for r in out["rows"]:
-        lines.append(f"| {', '.join(r['truth']) or 'none'} | "
+        track = " (shipped track)" if r.get("track") else ""
+        lines.append(f"| {', '.join(r['truth']) or 'none'}{track} | "
                      f"{', '.join(r['attributed']) or '-'} | {', '.join(r['top'])} | "
                      f"{r['visibility']:.1f} | "
                      + " / ".join(f"{v:.2f}" for v in r["match_scores_pct"])
