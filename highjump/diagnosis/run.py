@@ -142,7 +142,9 @@ def which_markdown(out: dict, top: int = 8) -> str:
     lines = ["", "## Which effect", "", out["verdict"], "",
              "Linearised at the match; gain = how much of the residual no refit of activations "
              "and stiffness factors can absorb the candidate removes (noise floors squared); "
-             "threshold from the model's own noisy recordings; visibility = the candidate's "
+             "threshold from the model's own noisy recordings (not the match's own fitting "
+             "noise: end to end, with every case re-matched, that noise raised false alarms, "
+             "docs/diagnosis.md); visibility = the candidate's "
              "signature beyond what a refit absorbs (floors)."
              + (f" Trials: {', '.join(out['trials'])}, each effect's magnitude shared; "
                 "held out = the magnitude fitted on the other trials, the gain on the held-out "
