@@ -1,7 +1,7 @@
 """The end-to-end gap validation (highjump.validation.gap_rematch): a two-case version with a
 capped matching budget checks the pipeline (recordings written, every trial matched, the
 joint attribution run, rows kept and skipped on a rerun); the measured quick-budget results
-are in docs/results/quick/gap_validation/gap_rematch.md."""
+are in docs/results/quick/gap_rematch/gap_rematch.md."""
 
 import json
 
