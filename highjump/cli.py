@@ -179,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the match of another trial of the same athlete and track "
                      "(repeatable): the attribution then shares each effect's magnitude "
                      "across the trials and holds each trial out in turn")
+    dia.add_argument("--fitting-noise", type=Path, metavar="GAP_REMATCH_JSON",
+                     help="a `gap-validate --rematch` result: raise each candidate's threshold "
+                     "to what its no-effect cases reach (the matches' own fitting noise)")
     dia.add_argument("--out", type=Path, default=Path("results/diagnosis"),
                      help="folder for where.md, where.png and where.json")
     dia.add_argument("--draws", type=int, default=40,

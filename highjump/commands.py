@@ -212,9 +212,14 @@ def diagnose(args) -> int:
     from highjump.diagnosis.run import diagnose
     from highjump.studies.objectives import MatchedModel
 
+    fitting = None
+    if args.fitting_noise:
+        from highjump.validation.gap_rematch import read_fitting_noise
+
+        fitting = read_fitting_noise(args.fitting_noise)
     out = diagnose(MatchedModel(args.match), args.out, floor_draws=args.draws,
                    seed=args.seed, split=args.split,
-                   others=[MatchedModel(m) for m in args.trial_matches])
+                   others=[MatchedModel(m) for m in args.trial_matches], fitting_noise=fitting)
     print(f"where: {out['where']}")
     print(f"which: {out['verdict']}")
     if args.split:

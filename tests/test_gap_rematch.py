@@ -24,6 +24,8 @@ def test_two_cases_end_to_end_and_a_rerun_skips_them(tmp_path, monkeypatch):
             assert (case / "recording" / f"trial_{trial}.csv").exists()
         assert len(row["match_scores_pct"]) == 2 and row["gap_null"] <= row["gap_before"]
     assert out["rows"][0]["visibility"] == 0.0 and out["rows"][1]["visibility"] > 0.0
+    assert set(out["rows"][0]["candidates"]) == set(out["rows"][1]["candidates"])
+    assert len(out["with_fitting_noise"]["rows"]) == 2
     assert "| none |" in (tmp_path / "gap_rematch.md").read_text()
 
     def no_more_work(*_, **__):
@@ -33,3 +35,33 @@ def test_two_cases_end_to_end_and_a_rerun_skips_them(tmp_path, monkeypatch):
     again = gr.validate_rematch(tmp_path, cases=CASES, evaluations=300,
                                 trials=("main", "fast"), floor_draws=6, null_draws=4)
     assert again["rows"] == out["rows"]
+
+
+def _row(truth, gains, held=None):
+    return {"truth": truth, "candidates": {
+        n: {"gain": g, "threshold": 10.0, "heldout_gain": (held or {}).get(n, 1.0)}
+        for n, g in gains.items()}}
+
+
+def test_fitting_noise_raises_thresholds_leaving_each_case_out():
+    rows = [_row([], {"a": 30.0, "b": 4.0}), _row([], {"a": 8.0, "b": 3.0}),
+            _row(["b"], {"a": 15.0, "b": 25.0}), _row(["a"], {"a": 50.0, "b": 1.0},
+                                                      held={"a": -1.0})]
+    assert gr.fitting_noise_gains(rows) == {"a": 30.0, "b": 4.0}
+    assert gr.fitting_noise_gains(rows, skip=0) == {"a": 8.0, "b": 3.0}
+    picked = [r["attributed"] for r in gr.rescore(rows)]
+    # row 0: its own 30 is left out, the other no-effect case raises a to 16 only: a false
+    # alarm stays; row 1: a's threshold 2 x 30 = 60; row 2: a at 15 < 60, b at 25 > 10;
+    # row 3: a fails the held-out test
+    assert picked == [["a"], [], ["b"], []]
+
+
+def test_fitting_noise_file_errors_name_the_file(tmp_path):
+    import pytest
+
+    bad = tmp_path / "x.json"
+    bad.write_text(json.dumps({"rows": [{"truth": ["a"], "candidates": {}}]}))
+    with pytest.raises(ValueError, match="no no-effect case"):
+        gr.read_fitting_noise(bad)
+    with pytest.raises(ValueError, match="x.json"):
+        gr.read_fitting_noise(tmp_path / "missing" / "x.json")

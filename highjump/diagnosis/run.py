@@ -65,19 +65,23 @@ def verdict(result: dict) -> str:
 
 def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
              progress=print, split: bool = True, split_draws: int = 24,
-             others=()) -> dict:
+             others=(), fitting_noise: dict | None = None) -> dict:
     """Where (by channel and phase), which effect (linearised attribution), how far the gap
     shrinks and what the stiffness factors were standing in for; with `split`, the
     angle-driven split (highjump.diagnosis.split: split.json, split.png). Writes
     diagnosis.json and the where.md/png report into out_dir. With `others` (matches of other
     trials of the same athlete and track) the attribution is joint: each effect's magnitude
-    shared by the trials, each trial held out in turn (highjump.diagnosis.trials)."""
+    shared by the trials, each trial held out in turn (highjump.diagnosis.trials).
+    `fitting_noise`: each candidate's largest gain on end-to-end no-effect cases (a
+    `gap-validate --rematch` run); the thresholds are raised to THRESHOLD_FACTOR x those."""
     from highjump.diagnosis.trials import heldout_gaps
 
     table = where(matched, draws=12, seed=seed)
     write_where(out_dir, table)
     lin = linearise_trials(matched, others, floor_draws, seed, progress)
     thresholds = which.null_thresholds(lin, null_draws, seed)
+    if fitting_noise:
+        thresholds = which.raised_thresholds(thresholds, fitting_noise)
     residual = lin.recorded_residual()
     result = which.attribute(lin, residual, thresholds)
     projected = float((lin.project(residual) ** 2).sum())
@@ -104,7 +108,9 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
                          "held out in turn (a candidate must also reduce the held-out "
                          "trials' residual)" if len(trials) > 1 else
                          "one trial (no held-out trial: pass other trials' matches with "
-                         "--trial-match)")}
+                         "--trial-match)")
+           + ("; thresholds raised by the matches' fitting noise (end-to-end no-effect "
+              "cases)" if fitting_noise else "")}
     if len(trials) > 1:
         out["heldout_gaps"] = heldout_gaps(lin, residual, result["attributed"])
         if result["attributed"]:

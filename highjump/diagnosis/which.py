@@ -221,6 +221,13 @@ def thresholds_from(worst: dict[str, float], factor: float = THRESHOLD_FACTOR) -
     return {n: max(factor * max(w, floor), MIN_GAIN) for n, w in worst.items()}
 
 
+def raised_thresholds(thresholds: dict, fitting: dict,
+                      factor: float = THRESHOLD_FACTOR) -> dict:
+    """The thresholds raised to `factor` x the matches' fitting-noise gains (each candidate's
+    largest gain on end-to-end no-effect cases) where those are larger."""
+    return {n: max(t, factor * fitting.get(n, 0.0)) for n, t in thresholds.items()}
+
+
 def null_thresholds(lin: Linearisation, draws: int, seed: int) -> dict[str, float]:
     return thresholds_from(null_gains(lin, draws, seed))
 

@@ -70,9 +70,12 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
     visibility = float(np.linalg.norm(lin.project(truth))) if case["truth"] else 0.0
     ranked = [r["candidate"] for r in result["ranking"]]
     scores = [json.loads(Path(s).read_text())["score_pct"] for s in summaries]
+    candidates = {r["candidate"]: {"gain": r["gain"], "threshold": r["threshold"],
+                                   "heldout_gain": r["heldout_gain"]}
+                  for r in result["ranking"]}
     return {**case, "attributed": result["attributed"], "top": ranked[:2],
             "visibility": visibility, "showable": visibility >= SHOWABLE_VISIBILITY,
-            "match_scores_pct": scores,
+            "match_scores_pct": scores, "candidates": candidates,
             "gap_before": result["gap_before_rms_floor"],
             "gap_null": result["gap_null_refit_rms_floor"],
             "gap_after": result["gap_after_rms_floor"]}
@@ -96,10 +99,51 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
         raise SweepFailed(f"{len(swept.failed)} cases failed: " + "; ".join(
             f"{k}: {v}" for k, v in swept.failed.items()) + f" (rerun to retry; {cases_dir})")
     rows = swept.results
+    rescored = rescore(rows)
     out = {"budget": budget, "evaluations": evaluations, "trials": list(trials),
-           "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows}
+           "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
+           "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
     (out_dir / "gap_rematch.json").write_text(json.dumps(out, indent=1))
     (out_dir / "gap_rematch.md").write_text(markdown(out))
+    return out
+
+
+def fitting_noise_gains(rows: list[dict], skip: int | None = None) -> dict[str, float]:
+    """Each candidate's largest gain on the end-to-end no-effect cases (row `skip` left out):
+    what a match's own fitting error gives, beyond the recording's noise."""
+    worst: dict[str, float] = {}
+    for k, row in enumerate(rows):
+        if row["truth"] or k == skip:
+            continue
+        for name, c in row["candidates"].items():
+            worst[name] = max(worst.get(name, 0.0), c["gain"])
+    return worst
+
+
+def read_fitting_noise(path) -> dict[str, float]:
+    """`fitting_noise_gains` of a gap_rematch.json; ValueError naming the file and key."""
+    try:
+        rows = json.loads(Path(path).read_text())["rows"]
+        gains = fitting_noise_gains(rows)
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}: not a `gap-validate --rematch` result with rows holding "
+                         f"'truth' and 'candidates' ({err!r})") from err
+    if not gains:
+        raise ValueError(f"{path}: key 'rows' has no no-effect case to measure fitting noise")
+    return gains
+
+
+def rescore(rows: list[dict]) -> list[dict]:
+    """The rows attributed again with the fitting noise in the floor: each case's thresholds
+    raised by the no-effect cases' gains, the case itself left out (a case does not calibrate
+    itself). First pick only (the stored gains are the first pass's)."""
+    out = []
+    for k, row in enumerate(rows):
+        th = which.raised_thresholds({n: c["threshold"] for n, c in row["candidates"].items()},
+                               fitting_noise_gains(rows, skip=k))
+        passing = [(c["gain"] / th[n], n) for n, c in row["candidates"].items()
+                   if c["gain"] > th[n] and (c["heldout_gain"] is None or c["heldout_gain"] > 0)]
+        out.append({**row, "attributed": [max(passing)[1]] if passing else []})
     return out
 
 
@@ -128,6 +172,18 @@ def markdown(out: dict) -> str:
                      f"{r['visibility']:.1f} | "
                      + " / ".join(f"{v:.2f}" for v in r["match_scores_pct"])
                      + f" | {r['gap_null']:.2f} -> {r['gap_after']:.2f} |")
+    w = out.get("with_fitting_noise")
+    if w:
+        t = w["test"]
+        lines += ["", "With the matches' fitting noise in the floor (each case's thresholds "
+                  "raised to the threshold factor x the largest gain each candidate reaches "
+                  "on the other no-effect cases; first pick only): false alarms "
+                  f"{_pct(t['false_alarm_rate'])}, top-1 {_pct(t['top1_accuracy'])} on the "
+                  f"{t['showable_cases']} showable, wrong effect {_pct(t['wrong_effect_rate'])}."
+                  , "", "| truth | attributed |", "|---|---|"]
+        lines += [f"| {', '.join(r['truth']) or 'none'}"
+                  + (" (shipped track)" if r.get("track") else "")
+                  + f" | {', '.join(r['attributed']) or '-'} |" for r in w["rows"]]
     return "\n".join(lines) + "\n"
 
 
