@@ -208,7 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="folder for gap_validation.md and .json")
     gv.add_argument("--seed", type=int, default=0, help="seed of the cases' noise")
     gv.add_argument("--rematch", action="store_true",
-                    help="end to end instead: for each of a few cases write SYNTHETIC "
+                    help="end to end instead: for each of 12 cases (9 without an effect) "
+                    "write SYNTHETIC "
                     "recordings of all three trials with its withheld effects, match every "
                     "trial from the starting guess (quick budget) and diagnose the matches "
                     "jointly (highjump.validation.gap_rematch; about 10 min a case on 2 cores; "

@@ -32,7 +32,7 @@ from highjump.studies.objectives import MatchedModel
 TRIALS = ("main", "fast", "slow")
 SHIPPED_TRACK = {k: v for k, v in tomllib.loads(PROVENANCE.read_text())["track"].items()
                  if k != "source"}
-# two without an effect, the one visible at one trial, one that three trials make visible
+# without an effect, the one visible at one trial, one that three trials make visible
 CASES = (
     {"truth": [], "magnitudes": {}, "seed": 101},
     {"truth": [], "magnitudes": {}, "seed": 102},
@@ -44,6 +44,10 @@ CASES = (
     {"truth": [], "magnitudes": {}, "seed": 105, "track": SHIPPED_TRACK},
     {"truth": ["activation_dynamics"], "magnitudes": {"activation_dynamics": 0.5},
      "seed": 106, "track": SHIPPED_TRACK},
+    # more no-effect cases: the matches' fitting noise is the floor, and its tail needs them
+    *({"truth": [], "magnitudes": {}, "seed": seed} for seed in (107, 108, 109)),
+    *({"truth": [], "magnitudes": {}, "seed": seed, "track": SHIPPED_TRACK}
+      for seed in (110, 111, 112)),
 )
 
 
