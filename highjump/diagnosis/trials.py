@@ -50,6 +50,10 @@ class JointLinearisation:
         self.s0 = np.concatenate([t.s0 for t in trials])
         sizes = [len(t.s0) for t in trials]
         self._cuts = np.cumsum([0, *sizes])
+        # each candidate's part no refit of each trial mimics (fixed: computed once)
+        self._projected = {n: [t.project(p) for t, p in zip(trials, self.split(d),
+                                                            strict=True)]
+                           for n, d in self.signatures.items()}
 
     def split(self, v: np.ndarray) -> list[np.ndarray]:
         return [v[a:b] for a, b in zip(self._cuts[:-1], self._cuts[1:], strict=True)]
@@ -82,8 +86,7 @@ class JointLinearisation:
         pr = [t.project(p) for t, p in zip(self.trials, self.split(residual), strict=True)]
         total = sum(float(p @ p) for p in pr)
         out = {}
-        for name, d in self.signatures.items():
-            pd = [t.project(p) for t, p in zip(self.trials, self.split(d), strict=True)]
+        for name, pd in self._projected.items():
             dots = np.array([float(a @ b) for a, b in zip(pd, pr, strict=True)])
             norms = np.array([float(a @ a) for a in pd])
             per_trial = {}
@@ -105,7 +108,7 @@ class JointLinearisation:
         if not chosen:
             return {}
         parts = self.split(residual)
-        scale = _joint_scales(self, residual, chosen)
+        scale = dict(zip(chosen, fit_scales(self, residual, chosen), strict=True))
         per_factor = {name: {"matched": [], "refit_without": [], "refit_with_effects": []}
                       for name in CONTACT_FACTOR_SLOTS}
         for t, r in zip(self.trials, parts, strict=True):
@@ -127,14 +130,18 @@ class JointLinearisation:
         return out
 
 
-def _joint_scales(lin: JointLinearisation, residual: np.ndarray, chosen: list[str]) -> dict:
-    """The shared scales of the chosen effects, fitted together on every trial's residual
-    beyond what a refit absorbs (least squares, clipped to 0..MAX_SCALE)."""
-    e = lin.project(residual)
-    A = np.column_stack([lin.project(lin.signatures[c]) for c in chosen])
+def fit_scales(lin: JointLinearisation, residual: np.ndarray, chosen: list[str],
+               trials=None) -> np.ndarray:
+    """The shared scales of the chosen effects, fitted together on the residual beyond what
+    each trial's refit absorbs, over `trials` (indices; None: all): least squares, clipped to
+    0..MAX_SCALE."""
+    keep = range(len(lin.trials)) if trials is None else trials
+    parts = lin.split(residual)
+    e = np.concatenate([lin.trials[k].project(parts[k]) for k in keep])
+    A = np.column_stack([np.concatenate([lin._projected[c][k] for k in keep])
+                         for c in chosen])
     c, *_ = np.linalg.lstsq(A, e, rcond=None)
-    return {name: float(min(max(v, 0.0), MAX_SCALE)) for name, v in zip(chosen, c,
-                                                                      strict=True)}
+    return np.clip(c, 0.0, MAX_SCALE)
 
 
 def heldout_gaps(lin: JointLinearisation, residual: np.ndarray, chosen: list[str]) -> dict:
@@ -144,18 +151,12 @@ def heldout_gaps(lin: JointLinearisation, residual: np.ndarray, chosen: list[str
     parts = lin.split(residual)
     out = {}
     for h, trial in enumerate(lin.names):
-        t = lin.trials[h]
-        null = t.project(parts[h])
+        null = lin.trials[h].project(parts[h])
         after = null
         if chosen:
-            keep = [k for k in range(len(lin.trials)) if k != h]
-            e = np.concatenate([lin.trials[k].project(parts[k]) for k in keep])
-            A = np.column_stack([np.concatenate([lin.trials[k].project(
-                lin.split(lin.signatures[c])[k]) for k in keep]) for c in chosen])
-            c, *_ = np.linalg.lstsq(A, e, rcond=None)
-            c = np.clip(c, 0.0, MAX_SCALE)
-            after = null - sum(ci * t.project(lin.split(lin.signatures[n])[h])
-                               for ci, n in zip(c, chosen, strict=True))
+            c = fit_scales(lin, residual, chosen, [k for k in range(len(lin.trials)) if k != h])
+            after = null - sum(ci * lin._projected[n][h] for ci, n in zip(c, chosen,
+                                                                          strict=True))
         n = math.sqrt(len(null))
         out[trial] = {"gap_before_rms_floor": float(np.linalg.norm(parts[h]) / n),
                       "gap_null_refit_rms_floor": float(np.linalg.norm(null) / n),

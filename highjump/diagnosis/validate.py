@@ -60,16 +60,24 @@ def case_residual(lin, case: dict) -> np.ndarray:
     return lin.case_residual(case["magnitudes"], case["seed"])
 
 
-def attributed_row(lin, case: dict, residual: np.ndarray, thresholds: dict) -> dict:
+def attributed_row(lin, case: dict, residual: np.ndarray, thresholds: dict,
+                   keep_gains: bool = False) -> dict:
+    """The case's attribution as a row; `keep_gains` adds each candidate's gain, threshold
+    and held-out gain (what rescoring with other thresholds needs)."""
     result = which.attribute(lin, residual, thresholds)
     truth_vec = sum((lin.signatures[t] for t in case["truth"]), np.zeros_like(lin.s0))
     visibility = float(np.linalg.norm(lin.project(truth_vec))) if case["truth"] else 0.0
     ranked = [r["candidate"] for r in result["ranking"]]
-    return {**case, "attributed": result["attributed"], "top": ranked[:2],
-            "visibility": visibility, "showable": visibility >= SHOWABLE_VISIBILITY,
-            "gap_before": result["gap_before_rms_floor"],
-            "gap_null": result["gap_null_refit_rms_floor"],
-            "gap_after": result["gap_after_rms_floor"]}
+    row = {**case, "attributed": result["attributed"], "top": ranked[:2],
+           "visibility": visibility, "showable": visibility >= SHOWABLE_VISIBILITY,
+           "gap_before": result["gap_before_rms_floor"],
+           "gap_null": result["gap_null_refit_rms_floor"],
+           "gap_after": result["gap_after_rms_floor"]}
+    if keep_gains:
+        row["candidates"] = {r["candidate"]: {"gain": r["gain"], "threshold": r["threshold"],
+                                              "heldout_gain": r["heldout_gain"]}
+                             for r in result["ranking"]}
+    return row
 
 
 def run_case(lin, case: dict, thresholds: dict) -> dict:

@@ -18,11 +18,9 @@ import json
 import tomllib
 from pathlib import Path
 
-import numpy as np
-
 from highjump.diagnosis import which
 from highjump.diagnosis.run import linearise_trials
-from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, score
+from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, attributed_row, score
 from highjump.distribute import SweepFailed, Task, run_sweep
 from highjump.match.run import run_match
 from highjump.recording.synthesize import PROVENANCE
@@ -69,20 +67,9 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
     models = [MatchedModel(s) for s in summaries]
     lin = linearise_trials(models[0], models[1:], floor_draws, 0, progress=lambda _: None)
     thresholds = which.thresholds_from(which.null_gains(lin, null_draws, 0), threshold_factor)
-    result = which.attribute(lin, lin.recorded_residual(), thresholds)
-    truth = sum((lin.signatures[c] for c in case["truth"]), np.zeros_like(lin.s0))
-    visibility = float(np.linalg.norm(lin.project(truth))) if case["truth"] else 0.0
-    ranked = [r["candidate"] for r in result["ranking"]]
-    scores = [json.loads(Path(s).read_text())["score_pct"] for s in summaries]
-    candidates = {r["candidate"]: {"gain": r["gain"], "threshold": r["threshold"],
-                                   "heldout_gain": r["heldout_gain"]}
-                  for r in result["ranking"]}
-    return {**case, "attributed": result["attributed"], "top": ranked[:2],
-            "visibility": visibility, "showable": visibility >= SHOWABLE_VISIBILITY,
-            "match_scores_pct": scores, "candidates": candidates,
-            "gap_before": result["gap_before_rms_floor"],
-            "gap_null": result["gap_null_refit_rms_floor"],
-            "gap_after": result["gap_after_rms_floor"]}
+    row = attributed_row(lin, case, lin.recorded_residual(), thresholds, keep_gains=True)
+    row["match_scores_pct"] = [json.loads(Path(s).read_text())["score_pct"] for s in summaries]
+    return row
 
 
 def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=None,
