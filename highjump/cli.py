@@ -182,6 +182,15 @@ def build_parser() -> argparse.ArgumentParser:
     dia.add_argument("--fitting-noise", type=Path, metavar="GAP_REMATCH_JSON",
                      help="a `gap-validate --rematch` result: raise each candidate's threshold "
                      "to what its no-effect cases reach (the matches' own fitting noise)")
+    dia.add_argument("--polish", type=int, default=0, metavar="EVALUATIONS",
+                    help="polish each match first: least squares of its activations and "
+                    "stiffness factors on the compared channels (at most EVALUATIONS residual "
+                    "evaluations per trial, each Jacobian 58 simulations more; about a minute "
+                    "per trial at 12), then linearise there (0: at the match)")
+    dia.add_argument("--force-plates", action="store_true",
+                     help="compare each trial's force plate (<recording>_force.csv beside "
+                     "its recording: ground force over the plate's contact) as well as the "
+                     "video in the attribution")
     dia.add_argument("--out", type=Path, default=Path("results/diagnosis"),
                      help="folder for where.md, where.png and where.json")
     dia.add_argument("--draws", type=int, default=40,
@@ -204,6 +213,14 @@ def build_parser() -> argparse.ArgumentParser:
                     metavar="SUMMARY", dest="trial_matches",
                     help="the match of another trial (repeatable): every case records each "
                     "trial with the same effects, attributed jointly")
+    gv.add_argument("--polish", type=int, default=0, metavar="EVALUATIONS",
+                    help="polish each match first: least squares of its activations and "
+                    "stiffness factors on the compared channels (at most EVALUATIONS residual "
+                    "evaluations per trial, each Jacobian 58 simulations more; about a minute "
+                    "per trial at 12), then linearise there (0: at the match)")
+    gv.add_argument("--force-plates", action="store_true",
+                    help="each trial's force plate (beside its recording) joins the video "
+                    "in the attribution (with --rematch: every case's recordings get plates)")
     gv.add_argument("--out", type=Path, default=Path("results/gap_validation"),
                     help="folder for gap_validation.md and .json")
     gv.add_argument("--seed", type=int, default=0, help="seed of the cases' noise")
@@ -214,6 +231,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "trial from the starting guess (quick budget) and diagnose the matches "
                     "jointly (highjump.validation.gap_rematch; about 10 min a case on 2 cores; "
                     "--match is not used)")
+    gv.add_argument("--matches-from", type=Path, metavar="CASES_DIR",
+                    help="with --rematch: reuse the recordings and matches of an earlier "
+                    "run's OUT/cases (the same cases) and run only the diagnosis again, e.g. "
+                    "with --force-plates (plates are added to its recordings)")
     gv.add_argument("--cases", type=Path, metavar="DIR",
                     help="folder for each case's result, written as it finishes; a rerun "
                     "skips the cases done (default: OUT/cases)")

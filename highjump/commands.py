@@ -219,7 +219,8 @@ def diagnose(args) -> int:
         fitting = read_fitting_noise(args.fitting_noise)
     out = diagnose(MatchedModel(args.match), args.out, floor_draws=args.draws,
                    seed=args.seed, split=args.split,
-                   others=[MatchedModel(m) for m in args.trial_matches], fitting_noise=fitting)
+                   others=[MatchedModel(m) for m in args.trial_matches], fitting_noise=fitting,
+                   force_plates=args.force_plates, polish=args.polish)
     print(f"where: {out['where']}")
     print(f"which: {out['verdict']}")
     if args.split:
@@ -243,12 +244,15 @@ def gap_validate(args) -> int:
     try:  # the client first: a wrong address fails before the linearisation
         with sweep_client(args.scheduler, args.workers) as client:
             if args.rematch:
-                out = validate_rematch(args.out, client=client)
+                out = validate_rematch(args.out, client=client,
+                                       force_plates=args.force_plates, polish=args.polish,
+                                       matches_from=args.matches_from)
                 kind, name = "cases end to end", "gap_rematch"
             else:
                 out = gap_validate(MatchedModel(args.match), args.out, seed=args.seed,
                                    client=client, cases_dir=args.cases or args.out / "cases",
-                                   others=[MatchedModel(m) for m in args.trial_matches])
+                                   others=[MatchedModel(m) for m in args.trial_matches],
+                                   force_plates=args.force_plates, polish=args.polish)
                 kind, name = "test cases", "gap_validation"
     except (SchedulerUnreachable, SweepFailed) as err:
         print(f"highjump: error: {err}", file=sys.stderr)

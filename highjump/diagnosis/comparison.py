@@ -9,6 +9,9 @@ minus the clean simulation, both processed): a noisy recording of the simulation
 as well (`decorrelate=True`, Ledoit-Wolf) is available but off: with tens of draws for 180
 dimensions the estimate amplifies directions it sampled poorly, and on independent noise it
 gave 2 false alarms in 3 no-effect cases (0 in 3 without).
+
+With a force plate (`plate=`, highjump.diagnosis.force_channels) the vector goes on with the
+ground force over the plate's contact, in units of the plate's own floor.
 """
 
 from __future__ import annotations
@@ -34,12 +37,15 @@ class Comparison:
     contact_time_s: float   # the simulation's contact time
     decorrelate: np.ndarray | None = None  # Sigma^(-1/2) of the floor-scaled noise
     bias: np.ndarray | None = None  # whitened mean of (noisy processed - clean processed)
+    plate: object | None = None     # force_channels.PlateComparison (None: video only)
 
     @classmethod
     def build(cls, sim, controls, recorded, processed, draws: int = 40, seed: int = 0,
-              n_points: int = 20, decorrelate: bool = False) -> Comparison:
+              n_points: int = 20, decorrelate: bool = False, plate=None,
+              plate_points: int = 40) -> Comparison:
         """The floor and the noise covariance from `draws` noisy copies of the simulation
-        (Ledoit-Wolf shrinkage towards the identity: far fewer draws than dimensions)."""
+        (Ledoit-Wolf shrinkage towards the identity: far fewer draws than dimensions);
+        `plate`: the trial's ForcePlate, whose channels follow the video's."""
         t = np.linspace(processed.touchdown_time_s, processed.takeoff_time_s, n_points)
         result = sim.run(controls)
         if not result.ok:
@@ -58,6 +64,13 @@ class Comparison:
         floor = {c: np.sqrt(np.mean(np.square(dev[c]), axis=0)) for c in CHANNELS}
         out = cls(recorded, processed, t, floor, clean, float(sigma), result.contact_time_s)
         out.bias = out.whiten({c: np.mean(dev[c], axis=0) for c in CHANNELS})
+        if plate is not None:
+            from highjump.checks.audit import body_weight_n
+            from highjump.diagnosis.force_channels import PlateComparison
+
+            out.plate = PlateComparison.build(plate, result, body_weight_n(sim), draws,
+                                              np.random.default_rng([seed, 1]), plate_points)
+            out.bias = np.concatenate([out.bias, out.plate.bias])
         if decorrelate:
             x = np.array([out.whiten({c: dev[c][k] for c in CHANNELS}) for k in range(draws)])
             out.decorrelate = _inverse_sqrt(_ledoit_wolf(x))
@@ -72,7 +85,8 @@ class Comparison:
         return {c: v[i * n:(i + 1) * n] * self.floor[c] for i, c in enumerate(CHANNELS)}
 
     def recorded_vector(self) -> np.ndarray:
-        return self.whiten(channels(self.processed.at(self.t)))
+        v = self.whiten(channels(self.processed.at(self.t)))
+        return v if self.plate is None else np.concatenate([v, self.plate.recorded_vector()])
 
     def vector(self, sim, controls) -> np.ndarray | None:
         """A simulation's whitened channels (None if it fails)."""
@@ -80,15 +94,29 @@ class Comparison:
         if not result.ok:
             return None
         rec = simulated_recording(sim, result, controls, self.recorded, self.processed)
-        return self.whiten(channels(process_like(rec, sim.athlete).at(self.t)))
+        v = self.whiten(channels(process_like(rec, sim.athlete).at(self.t)))
+        return self._with_plate(v, result, None)
 
     def noisy_vector(self, sim, controls, rng) -> np.ndarray:
-        """The simulation as a recording with the recording's digitising noise."""
+        """The simulation as a recording with the recording's digitising noise (and the
+        plate's, with a plate)."""
         result = sim.run(controls)
         sigma = self.recorded.digitising_noise_sigma_m or self.processed.smoothing.sigma_m
         rec = simulated_recording(sim, result, controls, self.recorded, self.processed,
                                   sigma, rng)
-        return self.whiten(channels(process_like(rec, sim.athlete).at(self.t)))
+        v = self.whiten(channels(process_like(rec, sim.athlete).at(self.t)))
+        return self._with_plate(v, result, rng)
+
+    def _with_plate(self, v, result, rng):
+        if self.plate is None:
+            return v
+        f = self.plate.vector(result, rng)
+        return None if f is None else np.concatenate([v, f])
+
+    @property
+    def n_video(self) -> int:
+        """How many of the vector's entries are the video's (the plate's follow)."""
+        return len(CHANNELS) * len(self.t)
 
 
 def _ledoit_wolf(x: np.ndarray) -> np.ndarray:

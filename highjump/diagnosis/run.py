@@ -14,7 +14,23 @@ from highjump.diagnosis.where import where
 from highjump.match.objective import read_recording
 
 
-def _linearise(matched, floor_draws: int, seed: int, progress=None):
+def trial_plate(matched):
+    """The force plate beside the match's recording (`<stem>_force.csv`); ValueError naming
+    the file when there is none."""
+    from highjump.recording.force_plate import plate_path, read_force_plate
+
+    path = plate_path(matched.recording)
+    if not path.exists():
+        raise ValueError(f"{matched.summary_path}: its recording {matched.recording} has no "
+                         f"force plate beside it (expected {path}); leave out --force-plates "
+                         "to compare the video only")
+    return read_force_plate(path)
+
+
+def _linearise(matched, floor_draws: int, seed: int, progress=None,
+               force_plates: bool = False, polish: int = 0):
+    """The linearisation at the match, or with `polish` > 0 at the match polished on the
+    compared channels (highjump.diagnosis.polish, at most `polish` residual evaluations)."""
     if matched.effects.names:
         raise ValueError(f"{matched.summary_path}: the match has effects added "
                          f"({', '.join(matched.effects.names)}); the diagnosis tests candidates "
@@ -23,28 +39,45 @@ def _linearise(matched, floor_draws: int, seed: int, progress=None):
     processed = matched.processed
     recorded = read_recording(matched.recording)
     controls = sim.feasible_controls(matched.match_parameters)
-    comp = Comparison.build(sim, controls, recorded, processed, draws=floor_draws, seed=seed)
-    return which.Linearisation(comp, sim, controls, matched.factors, progress=progress)
+    plate = trial_plate(matched) if force_plates else None
+    comp = Comparison.build(sim, controls, recorded, processed, draws=floor_draws, seed=seed,
+                            plate=plate)
+    factors, polished = matched.factors, None
+    if polish:
+        from highjump.diagnosis.comparison import variant
+        from highjump.diagnosis.polish import polish as polish_fit
+        from highjump.effects import EffectSet
+
+        polished = polish_fit(comp, sim, controls, factors, max_evaluations=polish,
+                              progress=progress)
+        controls, factors = polished.controls, polished.factors
+        comp = Comparison.build(variant(sim, factors, EffectSet()), controls, recorded,
+                                processed, draws=floor_draws, seed=seed, plate=plate)
+    lin = which.Linearisation(comp, sim, controls, factors, progress=None)
+    lin.polished = None if polished is None else polished.as_dict()
+    return lin
 
 
 def _trial_name(matched) -> str:
     return Path(str(matched.recording)).stem
 
 
-def linearise_trials(matched, others, floor_draws: int, seed: int, progress=print):
+def linearise_trials(matched, others, floor_draws: int, seed: int, progress=print,
+                     force_plates: bool = False, polish: int = 0):
     """One trial's linearisation, or with `others` (matches of other trials of the same
-    athlete and track) the joint one (highjump.diagnosis.trials)."""
+    athlete and track) the joint one (highjump.diagnosis.trials); `force_plates`: each
+    trial's force plate joins its video (highjump.diagnosis.force_channels)."""
     from highjump.diagnosis.trials import JointLinearisation
 
     progress(f"linearising the match of {_trial_name(matched)} (58 parameter and 15 effect "
              "runs)")
-    lin = _linearise(matched, floor_draws, seed)
+    lin = _linearise(matched, floor_draws, seed, progress, force_plates, polish)
     if not others:
         return lin
     lins, names = [lin], [_trial_name(matched)]
     for other in others:
         progress(f"linearising the match of {_trial_name(other)}")
-        lins.append(_linearise(other, floor_draws, seed))
+        lins.append(_linearise(other, floor_draws, seed, progress, force_plates, polish))
         names.append(_trial_name(other))
     if len(set(names)) < len(names):
         raise ValueError(f"the matches name the same trial twice: {names}")
@@ -65,7 +98,8 @@ def verdict(result: dict) -> str:
 
 def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
              progress=print, split: bool = True, split_draws: int = 24,
-             others=(), fitting_noise: dict | None = None) -> dict:
+             others=(), fitting_noise: dict | None = None,
+             force_plates: bool = False, polish: int = 0) -> dict:
     """Where (by channel and phase), which effect (linearised attribution), how far the gap
     shrinks and what the stiffness factors were standing in for; with `split`, the
     angle-driven split (highjump.diagnosis.split: split.json, split.png). Writes
@@ -73,12 +107,15 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
     trials of the same athlete and track) the attribution is joint: each effect's magnitude
     shared by the trials, each trial held out in turn (highjump.diagnosis.trials).
     `fitting_noise`: each candidate's largest gain on end-to-end no-effect cases (a
-    `gap-validate --rematch` run); the thresholds are raised to THRESHOLD_FACTOR x those."""
+    `gap-validate --rematch` run); the thresholds are raised to THRESHOLD_FACTOR x those.
+    `force_plates`: each trial's force plate (beside its recording) joins the attribution.
+    `polish`: each match is first polished on the compared channels (highjump.diagnosis.polish,
+    at most `polish` residual evaluations per trial) and the attribution linearised there."""
     from highjump.diagnosis.trials import heldout_gaps
 
     table = where(matched, draws=12, seed=seed)
     write_where(out_dir, table)
-    lin = linearise_trials(matched, others, floor_draws, seed, progress)
+    lin = linearise_trials(matched, others, floor_draws, seed, progress, force_plates, polish)
     thresholds = which.null_thresholds(lin, null_draws, seed)
     if fitting_noise:
         thresholds = which.raised_thresholds(thresholds, fitting_noise)
@@ -95,7 +132,9 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
     out = {"recording": str(matched.recording), "where": table["sentence"],
            "where_ranking": table["ranking"][:10], "ranking": ranking,
            "attributed": result["attributed"], "scales": result["scales"],
-           "trials": trials,
+           "trials": trials, "force_plates": force_plates,
+           "polished": dict(zip(trials, (t.polished for t in getattr(lin, "trials", [lin])),
+                                strict=True)) if polish else None,
            "gap_before_rms_floor": result["gap_before_rms_floor"],
            "gap_null_refit_rms_floor": result["gap_null_refit_rms_floor"],
            "gap_after_rms_floor": result["gap_after_rms_floor"],
@@ -109,6 +148,9 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
                          "trials' residual)" if len(trials) > 1 else
                          "one trial (no held-out trial: pass other trials' matches with "
                          "--trial-match)")
+           + ("; the force plates' ground force compared as well" if force_plates else "")
+           + ("; each match first polished on the compared channels (least squares, "
+              "activations and stiffness factors)" if polish else "")
            + ("; thresholds raised by the matches' fitting noise (end-to-end no-effect "
               "cases)" if fitting_noise else "")}
     if len(trials) > 1:
@@ -188,17 +230,20 @@ def which_markdown(out: dict, top: int = 8) -> str:
 
 
 def gap_validate(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
-                 progress=print, client=None, cases_dir=None, others=()) -> dict:
+                 progress=print, client=None, cases_dir=None, others=(),
+                 force_plates: bool = False, polish: int = 0) -> dict:
     """`highjump gap-validate`: the cases as a sweep (on the Dask `client` if given; each
     case's result kept in `cases_dir`, so a rerun skips the finished ones). With `others`,
     every case records each trial with the same effects and the attribution is joint."""
     from highjump.diagnosis.validate import validate
 
-    lin = linearise_trials(matched, others, floor_draws, seed, progress)
+    lin = linearise_trials(matched, others, floor_draws, seed, progress, force_plates, polish)
     out = validate(lin, null_draws=null_draws, seed=seed, progress=progress, client=client,
                    cases_dir=cases_dir)
     out["match"] = str(matched.summary_path)
     out["trials"] = getattr(lin, "names", [_trial_name(matched)])
+    out["force_plates"] = force_plates
+    out["polish"] = polish
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "gap_validation.json").write_text(json.dumps(out, indent=1))
@@ -211,6 +256,8 @@ def validation_markdown(out: dict) -> str:
     trials = out.get("trials", [])
     where = (f"at the matches of {len(trials)} trials ({', '.join(trials)}), effects shared"
              if len(trials) > 1 else "at one match")
+    if out.get("force_plates"):
+        where += ", video and force plates"
     lines = [f"# Gap validation (linearised, {where})", "",
              "Recordings made by the matched model's own activations plus withheld effects, "
              "with their own digitising noise (every trial with the same effects); the "

@@ -133,6 +133,8 @@ class Linearisation:
         arrays = [self.s0, self.reference, self.J, self.controls, self.factors, comp.t,
                   [comp.sigma_m]]
         arrays += [comp.floor[c] for c in sorted(comp.floor)]
+        if comp.plate is not None:
+            arrays += [comp.plate.floor, comp.plate.t]
         arrays += [self.signatures[n] for n in sorted(self.signatures)]
         for a in arrays:
             h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())

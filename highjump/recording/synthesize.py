@@ -157,6 +157,24 @@ def recording_of(sim, name: str, rec: dict, activations: np.ndarray, rng,
     )
 
 
+def force_plate_of(sim, recording: Recording, activations: np.ndarray, plate: dict, rng,
+                   description: str | None = None):
+    """The SYNTHETIC force plate of a synthetic recording (`plate`: the [force_plate] table of
+    provenance.toml): the same simulation's ground force from the first to the last frame."""
+    from highjump.recording.force_plate import plate_of_simulation
+
+    result = sim.run(activations)
+    if not result.ok:
+        raise RuntimeError(f"reference simulation of trial {recording.name} failed: "
+                           f"{result.status}")
+    return plate_of_simulation(
+        result, plate["rate_hz"], float(recording.time_s[-1]),
+        float(recording.time_s[recording.touchdown_frame]), plate["noise_sigma_n"], rng,
+        name=recording.name,
+        description=(description or "SYNTHETIC force plate of the synthetic elite male "
+                     "(highjump reference model)") + f"; trial '{recording.name}'")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m highjump.recording.synthesize",
@@ -170,9 +188,11 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     from highjump.recording.c3d_write import write_c3d
     from highjump.recording.csv_format import write_csv
+    from highjump.recording.force_plate import write_force_plate
 
     provenance = tomllib.loads(PROVENANCE.read_text())
     rng = np.random.default_rng(provenance["recording"]["seed"])
+    plate_rng = np.random.default_rng(provenance["force_plate"]["seed"])
     start = load_activations(STARTING_GUESS_PATH)
     for name, trial in provenance["trials"].items():
         act_path = DATA / f"reference_activations_{name}.toml"
@@ -188,6 +208,10 @@ def main(argv=None) -> None:
         args.out.mkdir(parents=True, exist_ok=True)
         write_csv(recording, args.out / f"trial_{name}.csv")
         write_c3d(recording, args.out / f"trial_{name}.c3d")
+        sim = reference_simulator(provenance, (DATA / trial["touchdown"]).resolve())
+        plate = force_plate_of(sim, recording, load_activations(act_path),
+                               provenance["force_plate"], plate_rng)
+        write_force_plate(plate, args.out / f"trial_{name}_force.csv")
         print(f"trial {name}: {len(recording.time_s)} frames, touchdown frame "
               f"{recording.touchdown_frame}, takeoff frame {recording.takeoff_frame}")
 

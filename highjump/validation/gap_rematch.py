@@ -23,8 +23,9 @@ from highjump.diagnosis.run import linearise_trials
 from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, attributed_row, score
 from highjump.distribute import SweepFailed, Task, run_sweep
 from highjump.match.run import run_match
+from highjump.recording.force_plate import plate_path
 from highjump.recording.synthesize import PROVENANCE
-from highjump.recording.withheld import synthesize_withheld
+from highjump.recording.withheld import TRUTH_FILE, synthesize_plates, synthesize_withheld
 from highjump.studies.objectives import MatchedModel
 
 TRIALS = ("main", "fast", "slow")
@@ -51,21 +52,35 @@ CASES = (
 
 def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
              trials=TRIALS, floor_draws: int = 40, null_draws: int = 24,
-             threshold_factor: float = which.THRESHOLD_FACTOR) -> dict:
-    """One case: recordings, a match of every trial, the joint attribution."""
-    folder = Path(folder)
+             threshold_factor: float = which.THRESHOLD_FACTOR,
+             force_plates: bool = False, polish: int = 0, source: str | None = None) -> dict:
+    """One case: recordings (and force plates), a match of every trial, the joint
+    attribution (with `force_plates`, on video and plates; the matches use the video; with
+    `polish`, at the matches polished on the compared channels). `source`: the case's folder
+    of an earlier run with its recordings and matches (only the diagnosis runs again; plates
+    are added to its recordings if they have none)."""
+    folder = Path(source or folder)
     recordings = folder / "recording"
-    synthesize_withheld(case["magnitudes"], case["seed"], recordings, trials=list(trials),
-                        track=case.get("track"))
+    kw = {"trials": list(trials), "track": case.get("track")}
+    if not (recordings / TRUTH_FILE).exists():
+        if source:
+            raise ValueError(f"{recordings}: no recordings of an earlier run here")
+        synthesize_withheld(case["magnitudes"], case["seed"], recordings, **kw)
+    if force_plates and not all(plate_path(recordings / f"trial_{t}.csv").exists()
+                                for t in trials):
+        synthesize_plates(case["magnitudes"], case["seed"], recordings, **kw)
     summaries = []
     for trial in trials:
         out = folder / f"match_{trial}"
         if not (out / "summary.json").exists():
+            if source:
+                raise ValueError(f"{out}: no match of an earlier run here")
             run_match(recordings / f"trial_{trial}.csv", out_dir=out, budget=budget, seed=0,
                       workers=1, progress=False, fresh=True, evaluations=evaluations)
         summaries.append(out / "summary.json")
     models = [MatchedModel(s) for s in summaries]
-    lin = linearise_trials(models[0], models[1:], floor_draws, 0, progress=lambda _: None)
+    lin = linearise_trials(models[0], models[1:], floor_draws, 0, progress=lambda _: None,
+                           force_plates=force_plates, polish=polish)
     thresholds = which.thresholds_from(which.null_gains(lin, null_draws, 0), threshold_factor)
     row = attributed_row(lin, case, lin.recorded_residual(), thresholds, keep_gains=True)
     row["match_scores_pct"] = [json.loads(Path(s).read_text())["score_pct"] for s in summaries]
@@ -74,15 +89,21 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
 
 def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=None,
                      trials=TRIALS, client=None, floor_draws: int = 40,
-                     null_draws: int = 24) -> dict:
-    """Every case end to end; writes OUT/gap_rematch.json and .md and returns the JSON."""
+                     null_draws: int = 24, force_plates: bool = False,
+                     polish: int = 0, matches_from=None) -> dict:
+    """Every case end to end; writes OUT/gap_rematch.json and .md and returns the JSON.
+    `matches_from`: the cases folder of an earlier run (its recordings and matches are
+    reused; only the diagnosis runs again, e.g. with force plates)."""
     out_dir = Path(out_dir)
     cases_dir = out_dir / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
     tasks = [Task(f"case-{k:02d}", run_case,
                   {"case": dict(c), "folder": str(cases_dir / f"case-{k:02d}"),
                    "budget": budget, "evaluations": evaluations, "trials": list(trials),
-                   "floor_draws": floor_draws, "null_draws": null_draws})
+                   "floor_draws": floor_draws, "null_draws": null_draws,
+                   "force_plates": force_plates, "polish": polish,
+                   "source": (None if matches_from is None
+                              else str(Path(matches_from) / f"case-{k:02d}"))})
              for k, c in enumerate(cases)]
     swept = run_sweep(tasks, cases_dir, client=client,
                       desc="gap validation end to end (synthesize, match, diagnose)")
@@ -92,6 +113,7 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
     rows = swept.results
     rescored = rescore(rows)
     out = {"budget": budget, "evaluations": evaluations, "trials": list(trials),
+           "force_plates": force_plates, "polish": polish,
            "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
            "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
     (out_dir / "gap_rematch.json").write_text(json.dumps(out, indent=1))
@@ -145,7 +167,12 @@ def markdown(out: dict) -> str:
              "(the reference activations, the paper's model plus the withheld effects), each "
              f"trial matched from the starting guess (`{out['budget']}` budget"
              + (f", capped at {out['evaluations']} evaluations" if out["evaluations"] else "")
-             + "), the joint attribution on the matches (threshold factor "
+             + "), the joint attribution on the matches"
+             + (" with each trial's force plate beside its video (the matches use the video)"
+                if out.get("force_plates") else "")
+             + (", each match polished on the compared channels first" if out.get("polish")
+                else "")
+             + " (threshold factor "
              f"{out['threshold_factor']}).", "",
              "| measure | value |", "|---|---|",
              f"| cases | {s['cases']} ({s['no_effect_cases']} without an effect) |",

@@ -1,0 +1,93 @@
+"""A force plate's channels in the comparison: the ground force over the plate's contact, in
+body weights and in units of the plate's noise floor.
+
+Like with like: the simulation's ground force is put on a plate sampling at the recorded
+plate's times, its touchdown placed so that its vertical force crosses the contact threshold
+when the recorded one does (the plate, not the video, says when the foot landed), low-passed
+by the same filter, and read at the same grid over the recorded contact. The floor is the
+plate's noise through that filter (noisy copies of the simulated plate), as for the video.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from highjump.recording.force_plate import (
+    CONTACT_THRESHOLD_N,
+    CUTOFF_HZ,
+    ForcePlate,
+    contact_window,
+    lowpass,
+    simulated_force,
+)
+
+GRF_CHANNELS = ("grf_x_bw", "grf_y_bw")
+WORDS = {"grf_x_bw": "horizontal ground force", "grf_y_bw": "vertical ground force"}
+
+
+def simulated_crossing_s(result, threshold_n: float = CONTACT_THRESHOLD_N) -> float | None:
+    """When the simulation's vertical ground force first exceeds the threshold (s from
+    touchdown, interpolated between steps); None if it never does."""
+    tau = result.histories["time_s"]
+    fy = simulated_force(result, tau)[:, 1]
+    window = contact_window(tau, fy, threshold_n)
+    return None if window is None else window[0]
+
+
+@dataclass
+class PlateComparison:
+    plate: ForcePlate
+    t: np.ndarray          # the grid over the recorded plate's contact (plate clock)
+    touchdown_s: float     # the recorded plate's threshold crossing
+    body_weight_n: float
+    cutoff_hz: float
+    floor: np.ndarray | None = None  # (2 len(t),) BW
+    bias: np.ndarray | None = None   # whitened mean of noisy minus clean
+
+    @classmethod
+    def build(cls, plate: ForcePlate, result, body_weight_n: float, draws: int, rng,
+              n_points: int = 40, cutoff_hz: float = CUTOFF_HZ) -> PlateComparison:
+        window = contact_window(plate.time_s, plate.force_n[:, 1])
+        if window is None:
+            raise ValueError(f"{plate.source}: the vertical force never exceeds "
+                             f"{CONTACT_THRESHOLD_N} N: no contact on the plate")
+        out = cls(plate, np.linspace(window[0], window[1], n_points), window[0],
+                  float(body_weight_n), float(cutoff_hz))
+        clean = out.series(result)
+        if clean is None:
+            raise ValueError("the simulation to compare never loads the plate")
+        dev = np.array([out.series(result, rng) - clean for _ in range(draws)])
+        out.floor = np.sqrt(np.mean(dev ** 2, axis=0))
+        out.bias = np.mean(dev, axis=0) / out.floor
+        return out
+
+    def series(self, result, rng=None) -> np.ndarray | None:
+        """The simulation on this plate, filtered, at the grid (BW): x then y."""
+        crossing = simulated_crossing_s(result)
+        if crossing is None:
+            return None
+        times = self.plate.time_s
+        force = simulated_force(result, times - (self.touchdown_s - crossing))
+        if rng is not None:
+            force = force + rng.normal(0.0, self.plate.noise_sigma_n, force.shape)
+        return self._at_grid(lowpass(force, self.plate.rate_hz, self.cutoff_hz))
+
+    def _at_grid(self, filtered: np.ndarray) -> np.ndarray:
+        times = self.plate.time_s
+        return np.concatenate([np.interp(self.t, times, filtered[:, k])
+                               for k in range(2)]) / self.body_weight_n
+
+    def vector(self, result, rng=None) -> np.ndarray | None:
+        s = self.series(result, rng)
+        return None if s is None else s / self.floor
+
+    def recorded_vector(self) -> np.ndarray:
+        filtered = lowpass(self.plate.force_n, self.plate.rate_hz, self.cutoff_hz)
+        return self._at_grid(filtered) / self.floor
+
+    def unwhiten(self, v: np.ndarray) -> dict:
+        n = len(self.t)
+        return {c: v[i * n:(i + 1) * n] * self.floor[i * n:(i + 1) * n]
+                for i, c in enumerate(GRF_CHANNELS)}
