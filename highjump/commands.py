@@ -136,9 +136,15 @@ def match(args) -> int:
     from highjump.match.run import run_match
 
     effects = EffectSet.from_magnitudes(parse_magnitudes(args.effect))
+    plate = args.force_plate
+    if plate == "beside":
+        from highjump.recording.force_plate import plate_path
+
+        plate = plate_path(args.recording)
     summary = run_match(args.recording, out_dir=args.out, budget=args.budget, seed=args.seed,
                         workers=args.workers, resume=args.resume, start=args.start,
-                        progress=not args.no_progress, fresh=args.fresh, effects=effects)
+                        progress=not args.no_progress, fresh=args.fresh, effects=effects,
+                        force_plate=plate)
     label = " (SYNTHETIC recording)" if summary["synthetic_recording"] else ""
     print(f"recording: {summary['recording']}{label}")
     if summary["score_pct"] is None:
@@ -148,7 +154,9 @@ def match(args) -> int:
     print(f"difference score: {summary['score_pct']:.2f} % (paper 7.8 %): trunk "
           f"{c['trunk_orientation_deg']:.1f} deg, joints {c['joint_angles_deg']:.1f} deg, "
           f"contact time {c['contact_time_pct']:.1f} %, linear momentum "
-          f"{c['linear_momentum_pct']:.1f} %, angular momentum {c['angular_momentum_pct']:.1f} %")
+          f"{c['linear_momentum_pct']:.1f} %, angular momentum {c['angular_momentum_pct']:.1f} %"
+          + (f", ground force {c['ground_force_pct']:.1f} % BW" if "ground_force_pct" in c
+             else ""))
     print(f"peak height: {summary['peak_height_m']:.3f} m (recorded "
           f"{summary['recorded_peak_height_m']:.3f} m)")
     if summary.get("height_finding"):

@@ -47,14 +47,21 @@ class PlateComparison:
     bias: np.ndarray | None = None   # whitened mean of noisy minus clean
 
     @classmethod
-    def build(cls, plate: ForcePlate, result, body_weight_n: float, draws: int, rng,
-              n_points: int = 40, cutoff_hz: float = CUTOFF_HZ) -> PlateComparison:
+    def on(cls, plate: ForcePlate, body_weight_n: float, n_points: int = 40,
+           cutoff_hz: float = CUTOFF_HZ) -> PlateComparison:
+        """The grid over the plate's contact, without a floor (series only)."""
         window = contact_window(plate.time_s, plate.force_n[:, 1])
         if window is None:
             raise ValueError(f"{plate.source}: the vertical force never exceeds "
                              f"{CONTACT_THRESHOLD_N} N: no contact on the plate")
-        out = cls(plate, np.linspace(window[0], window[1], n_points), window[0],
-                  float(body_weight_n), float(cutoff_hz))
+        return cls(plate, np.linspace(window[0], window[1], n_points), window[0],
+                   float(body_weight_n), float(cutoff_hz))
+
+    @classmethod
+    def build(cls, plate: ForcePlate, result, body_weight_n: float, draws: int, rng,
+              n_points: int = 40, cutoff_hz: float = CUTOFF_HZ) -> PlateComparison:
+        """With the floor and bias of `draws` noisy copies of the simulated plate."""
+        out = cls.on(plate, body_weight_n, n_points, cutoff_hz)
         clean = out.series(result)
         if clean is None:
             raise ValueError("the simulation to compare never loads the plate")
@@ -83,9 +90,12 @@ class PlateComparison:
         s = self.series(result, rng)
         return None if s is None else s / self.floor
 
+    def recorded_series(self) -> np.ndarray:
+        """The recorded plate, filtered, at the grid (BW): x then y."""
+        return self._at_grid(lowpass(self.plate.force_n, self.plate.rate_hz, self.cutoff_hz))
+
     def recorded_vector(self) -> np.ndarray:
-        filtered = lowpass(self.plate.force_n, self.plate.rate_hz, self.cutoff_hz)
-        return self._at_grid(filtered) / self.floor
+        return self.recorded_series() / self.floor
 
     def unwhiten(self, v: np.ndarray) -> dict:
         n = len(self.t)

@@ -2,13 +2,15 @@
 
 Varied, as the paper: the 55 activation parameters and three foot-ground stiffness factors
 (heel vertical, toe vertical, horizontal) within +-50 % of the athlete file's estimates.
-The objective (maximised) is minus the difference score minus the penalties, in %.
+The objective (maximised) is minus the difference score minus the penalties, in %; with a
+force plate (`force_plate`, a ForcePlate CSV) the score has the ground-force component too.
 The object pickles without its simulator, so each pool worker builds its own once.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +31,7 @@ LOWER = np.concatenate([activation.LOWER_BOUNDS, np.full(3, 0.5)])
 UPPER = np.concatenate([activation.UPPER_BOUNDS, np.full(3, 1.5)])
 _Q = {name: i for i, name in enumerate(eom.COORDINATES)}
 FAILED_SCORE = -1000.0
+GROUND_FORCE_POINTS = 100  # the ground-force component's grid over the plate's contact
 
 
 def read_recording(path):
@@ -66,15 +69,17 @@ class MatchObjective:
     simulated by the paper's model plus `effects` (none by default)."""
 
     def __init__(self, recording_path, athlete_path=None, step_s: float = DEFAULT_STEP_S,
-                 effects: EffectSet | None = None):
+                 effects: EffectSet | None = None, force_plate=None):
         self.recording_path = str(recording_path)
+        self.force_plate = None if force_plate is None else str(force_plate)
+        self._plate = None
         self.athlete_path = None if athlete_path is None else str(athlete_path)
         self.step_s = step_s
         self.effects = effects if effects is not None else EffectSet()
         self._built = None
 
     def __getstate__(self):
-        return {**self.__dict__, "_built": None}
+        return {**self.__dict__, "_built": None, "_plate": None}
 
     def build(self):
         if self._built is None:
@@ -89,6 +94,14 @@ class MatchObjective:
             sim = Scenario(athlete, td, processed.prescribed_motion(), effects=self.effects,
                            step_s=self.step_s).simulator()
             self._built = (sim, processed, target_from(processed))
+            if self.force_plate is not None:
+                from highjump.checks.audit import body_weight_n
+                from highjump.diagnosis.force_channels import PlateComparison
+                from highjump.recording.force_plate import read_force_plate
+
+                on = PlateComparison.on(read_force_plate(self.force_plate), body_weight_n(sim),
+                                        GROUND_FORCE_POINTS)
+                self._plate = (on, on.recorded_series())
         return self._built
 
     @property
@@ -112,6 +125,12 @@ class MatchObjective:
         diff = difference(target, hist["time_s"], angles["trunk"],
                           {j: angles[j] for j in SCORED_JOINTS}, result.contact_time_s,
                           result.takeoff_com_velocity_m_s, result.angular_momentum_kg_m2_s)
+        if self._plate is not None:
+            on, recorded = self._plate
+            simulated = on.series(result)
+            ground = (FAILED_SCORE if simulated is None
+                      else 100.0 * float(np.sqrt(np.mean((simulated - recorded) ** 2))))
+            diff = replace(diff, ground_force_pct=abs(ground))
         pen = penalties(target, result.peak_height_m,
                         {"knee": angles["knee"], "ankle": angles["ankle"]})
         value = -(diff.score_pct + sum(pen.values()))

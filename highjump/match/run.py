@@ -38,15 +38,16 @@ def start_point(activations_path=None) -> np.ndarray:
 
 def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quick", seed=0,
               workers=2, resume=False, start=None, progress=True, athlete=None,
-              fresh=False, effects=None, evaluations=None) -> dict:
+              fresh=False, effects=None, evaluations=None, force_plate=None) -> dict:
     """Anneal the match; refuses to start over on an unfinished checkpoint unless `fresh`.
     `effects` (an EffectSet) are added to the paper's model; the summary names them, so the
     matched model of the studies and the diagnosis is rebuilt with them. `evaluations` caps
-    the budget's schedule (tests of the pipeline)."""
+    the budget's schedule (tests of the pipeline). `force_plate`: the trial's force plate
+    CSV; its ground force joins the score (highjump.match.score)."""
     out = Path(out_dir)
     refuse_to_overwrite([out / "checkpoint.json"], resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
-    objective = MatchObjective(recording, athlete, effects=effects)
+    objective = MatchObjective(recording, athlete, effects=effects, force_plate=force_plate)
     objective.build()  # a bad recording or athlete file fails here, with its message
     x0 = start_point(start)
     settings = BUDGETS[budget].settings(
@@ -118,7 +119,8 @@ def write_outputs(objective: MatchObjective, x: np.ndarray, out: Path, run_info:
         "recording_sha256": file_sha256(objective.recording_path),
         "synthetic_recording": bool(processed.synthetic),
         "score_pct": None if diff is None else diff.score_pct,
-        "components": None if diff is None else {k: getattr(diff, k) for k in COMPONENTS},
+        "components": None if diff is None else diff.components(),
+        "force_plate": objective.force_plate,
         "penalties_pct": pen,
         "paper": {"score_pct": 7.8, "components": dict(zip(COMPONENTS,
                                                           (8.5, 13.8, 1.3, 6.2, 0.4),

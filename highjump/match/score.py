@@ -3,6 +3,10 @@
 Root mean square of five components, with 1 degree counted as 1 % (King et al. 2006, as the
 paper uses it): trunk orientation and joint angles (RMS differences over the contact phase,
 deg), time of contact, linear momentum at takeoff and angular momentum at takeoff (%).
+
+With a force plate (not the paper's: its recording had none) a sixth component: the RMS
+difference of the low-passed ground force over the plate's contact, both axes, in per cent of
+body weight (1 % of body weight counted as 1 %, like a degree: an estimate).
 """
 
 from __future__ import annotations
@@ -38,13 +42,17 @@ class Difference:
     contact_time_pct: float
     linear_momentum_pct: float
     angular_momentum_pct: float
+    ground_force_pct: float | None = None  # with a force plate only
+
+    def components(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if v is not None}
 
     @property
     def score_pct(self) -> float:
-        return rms(list(asdict(self).values()))
+        return rms(list(self.components().values()))
 
     def as_dict(self) -> dict:
-        return {**asdict(self), "score_pct": self.score_pct}
+        return {**self.components(), "score_pct": self.score_pct}
 
 
 def rms(values) -> float:

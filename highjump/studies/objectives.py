@@ -103,6 +103,8 @@ class MatchedModel:
                                           f"{path}: key 'effects'")
         self.summary_path = str(match_summary_path)
         kwargs = {} if step_s is None else {"step_s": step_s}
+        if summary.get("force_plate"):  # the match's score had the plate's component
+            kwargs["force_plate"] = summary["force_plate"]
         self._match = MatchObjective(self.recording, effects=effects, **kwargs)
         self._ready = False
         self._batch = None
