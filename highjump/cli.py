@@ -89,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     mat.add_argument("--start", type=Path, help="activation file to start from")
     mat.add_argument("--force-plate", nargs="?", const="beside", metavar="CSV",
                      help="match the trial's force plate too: its low-passed ground force "
-                     "joins the score as a sixth component (% of body weight rms); without "
+                     "joins the score as a sixth component (%% of body weight rms); without "
                      "CSV, <recording>_force.csv beside the recording")
     mat.add_argument("--effect", action="append", default=[], metavar="NAME=MAGNITUDE",
                      help="match the model plus this effect, MAGNITUDE 0..1 across its "
