@@ -224,7 +224,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "per trial at 12), then linearise there (0: at the match)")
     gv.add_argument("--force-plates", action="store_true",
                     help="each trial's force plate (beside its recording) joins the video "
-                    "in the attribution (with --rematch: every case's recordings get plates)")
+                    "in the attribution (with --rematch: every case's recordings get plates "
+                    "and every trial is matched on video and plate, unless --matches-from)")
+    gv.add_argument("--case", type=int, action="append", dest="case_indices",
+                    metavar="K", help="with --rematch: only case K of the 12 (repeatable)")
     gv.add_argument("--out", type=Path, default=Path("results/gap_validation"),
                     help="folder for gap_validation.md and .json")
     gv.add_argument("--seed", type=int, default=0, help="seed of the cases' noise")

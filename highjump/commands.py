@@ -252,7 +252,12 @@ def gap_validate(args) -> int:
     try:  # the client first: a wrong address fails before the linearisation
         with sweep_client(args.scheduler, args.workers) as client:
             if args.rematch:
-                out = validate_rematch(args.out, client=client,
+                from highjump.validation.gap_rematch import CASES
+
+                picked = CASES if not args.case_indices else [CASES[k] for k in
+                                                              args.case_indices]
+                out = validate_rematch(args.out, client=client, cases=picked,
+                                       numbers=args.case_indices,
                                        force_plates=args.force_plates, polish=args.polish,
                                        matches_from=args.matches_from)
                 kind, name = "cases end to end", "gap_rematch"

@@ -183,3 +183,37 @@ def test_a_recording_without_a_plate_is_refused_by_name(tmp_path, matched):
     with pytest.raises(ValueError, match="trial_x_force.csv"):
         trial_plate(Copy())
     assert trial_plate(m).synthetic
+
+
+def test_the_score_has_a_ground_force_component_only_with_a_plate():
+    from highjump.match.score import Difference
+
+    d = Difference(1.0, 2.0, 3.0, 4.0, 5.0)
+    assert d.score_pct == pytest.approx(math.sqrt(55 / 5))
+    assert "ground_force_pct" not in d.as_dict()
+    g = Difference(1.0, 2.0, 3.0, 4.0, 5.0, ground_force_pct=6.0)
+    assert g.score_pct == pytest.approx(math.sqrt(91 / 6))
+    assert g.as_dict()["ground_force_pct"] == 6.0
+
+
+def test_the_match_scores_the_plate(matched, tmp_path):
+    """The matched simulation's own plate scores ~0 on the ground-force component; the
+    shipped plate (the reference model's: another track, two effects) 24 % of body weight
+    rms at the kinematic match (measured), which the video-only score never saw."""
+    from highjump.match.objective import MatchObjective
+
+    m, sim, x, result = matched
+    rec = read_recording(m.recording)
+    own = plate_of_simulation(result, 1000.0, float(rec.time_s[-1]),
+                              float(rec.time_s[rec.touchdown_frame]), 5.0)
+    path = write_force_plate(own, tmp_path / "own_force.csv")
+    theta = np.concatenate([m.match_parameters, m.factors])
+    g_own = MatchObjective(m.recording, force_plate=path).evaluate(theta)["difference"]
+    assert g_own.ground_force_pct < 0.3
+    shipped = plate_path(DATA / "trial_main.csv")
+    g = MatchObjective(m.recording, force_plate=shipped).evaluate(theta)["difference"]
+    assert 15.0 < g.ground_force_pct < 35.0
+    plain = MatchObjective(m.recording).evaluate(theta)["difference"]
+    assert plain.ground_force_pct is None
+    assert g.score_pct == pytest.approx(math.sqrt((5 * plain.score_pct ** 2
+                                                   + g.ground_force_pct ** 2) / 6))

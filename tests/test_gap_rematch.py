@@ -35,6 +35,18 @@ def test_two_cases_end_to_end_and_a_rerun_skips_them(tmp_path, monkeypatch):
     again = gr.validate_rematch(tmp_path, cases=CASES, evaluations=300,
                                 trials=("main", "fast"), floor_draws=6, null_draws=4)
     assert again["rows"] == out["rows"]
+    # the same matches diagnosed again with force plates: recordings and matches reused
+    # (nothing synthesized or matched again), plates added beside the recordings
+    plates = gr.validate_rematch(tmp_path / "plates", cases=CASES, trials=("main", "fast"),
+                                 floor_draws=6, null_draws=4, force_plates=True,
+                                 matches_from=tmp_path / "cases")
+    assert plates["force_plates"]
+    for k, row in enumerate(plates["rows"]):
+        assert row["match_scores_pct"] == out["rows"][k]["match_scores_pct"]
+        for trial in ("main", "fast"):
+            assert (tmp_path / "cases" / f"case-{k:02d}" / "recording"
+                    / f"trial_{trial}_force.csv").exists()
+        assert row["gap_before"] > out["rows"][k]["gap_before"]  # the plate's channels
 
 
 def _row(truth, gains, held=None):

@@ -55,10 +55,10 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
              threshold_factor: float = which.THRESHOLD_FACTOR,
              force_plates: bool = False, polish: int = 0, source: str | None = None) -> dict:
     """One case: recordings (and force plates), a match of every trial, the joint
-    attribution (with `force_plates`, on video and plates; the matches use the video; with
-    `polish`, at the matches polished on the compared channels). `source`: the case's folder
+    attribution (with `force_plates`, on video and plates, and each trial matched on both;
+    with `polish`, at the matches polished on the compared channels). `source`: the case's folder
     of an earlier run with its recordings and matches (only the diagnosis runs again; plates
-    are added to its recordings if they have none)."""
+    are added to its recordings if they have none; its matches are used as they are)."""
     folder = Path(source or folder)
     recordings = folder / "recording"
     kw = {"trials": list(trials), "track": case.get("track")}
@@ -75,8 +75,10 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
         if not (out / "summary.json").exists():
             if source:
                 raise ValueError(f"{out}: no match of an earlier run here")
-            run_match(recordings / f"trial_{trial}.csv", out_dir=out, budget=budget, seed=0,
-                      workers=1, progress=False, fresh=True, evaluations=evaluations)
+            rec = recordings / f"trial_{trial}.csv"
+            run_match(rec, out_dir=out, budget=budget, seed=0, workers=1, progress=False,
+                      fresh=True, evaluations=evaluations,
+                      force_plate=plate_path(rec) if force_plates else None)
         summaries.append(out / "summary.json")
     models = [MatchedModel(s) for s in summaries]
     lin = linearise_trials(models[0], models[1:], floor_draws, 0, progress=lambda _: None,
@@ -90,13 +92,15 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
 def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=None,
                      trials=TRIALS, client=None, floor_draws: int = 40,
                      null_draws: int = 24, force_plates: bool = False,
-                     polish: int = 0, matches_from=None) -> dict:
+                     polish: int = 0, matches_from=None, numbers=None) -> dict:
     """Every case end to end; writes OUT/gap_rematch.json and .md and returns the JSON.
     `matches_from`: the cases folder of an earlier run (its recordings and matches are
-    reused; only the diagnosis runs again, e.g. with force plates)."""
+    reused; only the diagnosis runs again, e.g. with force plates). `numbers`: each case's
+    number in the folder names (default 0, 1, ...; for a subset of CASES, their indices)."""
     out_dir = Path(out_dir)
     cases_dir = out_dir / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
+    numbers = list(range(len(cases))) if numbers is None else list(numbers)
     tasks = [Task(f"case-{k:02d}", run_case,
                   {"case": dict(c), "folder": str(cases_dir / f"case-{k:02d}"),
                    "budget": budget, "evaluations": evaluations, "trials": list(trials),
@@ -104,7 +108,7 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
                    "force_plates": force_plates, "polish": polish,
                    "source": (None if matches_from is None
                               else str(Path(matches_from) / f"case-{k:02d}"))})
-             for k, c in enumerate(cases)]
+             for k, c in zip(numbers, cases, strict=True)]
     swept = run_sweep(tasks, cases_dir, client=client,
                       desc="gap validation end to end (synthesize, match, diagnose)")
     if not swept.ok:
