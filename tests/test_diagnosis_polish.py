@@ -1,0 +1,63 @@
+"""The match's polish before the diagnosis (highjump.diagnosis.polish): on a linear stand-in
+for the simulation the bounded least-squares fit lands on the exact solution, and it never
+returns a point worse than the match."""
+
+import numpy as np
+
+from highjump.diagnosis import polish as P
+from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
+
+
+class _Sim:
+    def __init__(self, factors=(1.0, 1.0, 1.0)):
+        self.factors = tuple(factors)
+
+    def feasible_controls(self, x):
+        return np.asarray(x, dtype=float)
+
+
+class _Linear:
+    """Channels = A theta (theta = activations then factors), whitened already."""
+
+    bias = None
+
+    def __init__(self, A, recorded):
+        self.A, self.recorded = A, recorded
+
+    def recorded_vector(self):
+        return self.recorded
+
+    def vector(self, sim, controls):
+        return self.A @ np.concatenate([controls, sim.factors])
+
+
+def _problem(seed=0):
+    rng = np.random.default_rng(seed)
+    lo = np.concatenate([LOWER_BOUNDS, [0.5] * 3])
+    hi = np.concatenate([UPPER_BOUNDS, [1.5] * 3])
+    A = rng.normal(size=(120, 58)) / (hi - lo)
+    truth = lo + (hi - lo) * rng.uniform(0.3, 0.7, 58)
+    start = lo + (hi - lo) * rng.uniform(0.3, 0.7, 58)
+    return A, truth, start
+
+
+def test_polish_lands_on_the_least_squares_point_of_a_linear_model(monkeypatch):
+    monkeypatch.setattr(P, "variant", lambda sim, f, e: _Sim(f))
+    A, truth, start = _problem()
+    comp = _Linear(A, A @ truth)
+    out = P.polish(comp, _Sim(), start[:55], tuple(start[55:]), max_evaluations=20)
+    assert out.rms_before_floor > 0.1 and out.rms_after_floor < 1e-6
+    span = (UPPER_BOUNDS - LOWER_BOUNDS).max()
+    np.testing.assert_allclose(out.controls, truth[:55], atol=1e-6 * span)
+    np.testing.assert_allclose(out.factors, truth[55:], atol=1e-6)
+
+
+def test_polish_never_returns_worse_than_the_match(monkeypatch):
+    """A residual that only grows away from the start (the start is the optimum): the
+    polish gives the start back."""
+    monkeypatch.setattr(P, "variant", lambda sim, f, e: _Sim(f))
+    A, _, start = _problem(1)
+    comp = _Linear(A, A @ start)
+    out = P.polish(comp, _Sim(start[55:]), start[:55], tuple(start[55:]), max_evaluations=5)
+    assert out.rms_after_floor <= out.rms_before_floor < 1e-9
+    np.testing.assert_allclose(out.controls, start[:55], atol=1e-9)
