@@ -105,6 +105,12 @@ class MatchObjective:
         return self._built
 
     @property
+    def plate_view(self):
+        """(PlateComparison, recorded series) of the force plate, None without one."""
+        self.build()
+        return self._plate
+
+    @property
     def simulator(self) -> Simulator:
         return self.build()[0]
 

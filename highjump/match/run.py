@@ -142,7 +142,7 @@ def write_outputs(objective: MatchObjective, x: np.ndarray, out: Path, run_info:
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     if res.ok:
         _write_histories(out / "histories.csv", res, target)
-        _plot(out / "comparison.png", res, target, summary)
+        _plot(out / "comparison.png", res, target, summary, objective.plate_view)
     return summary
 
 
@@ -160,7 +160,9 @@ def _write_histories(path: Path, res, target) -> None:
                                        for n in names] + [f"{rec[n][k]:.4f}" for n in names])
 
 
-def _plot(path: Path, res, target, summary: dict) -> None:
+def _plot(path: Path, res, target, summary: dict, plate=None) -> None:
+    """The scored angles against the recording; with a force plate (`plate`: the objective's
+    PlateComparison and recorded series) a third row of ground force against the plate's."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -170,14 +172,33 @@ def _plot(path: Path, res, target, summary: dict) -> None:
     sim = simulated_angles_deg(hist["state"])
     rec = {"trunk": target.trunk_deg, **target.joints_deg}
     names = ("trunk", *SCORED_JOINTS)
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
-    for ax, name in zip(axes.ravel(), names, strict=True):
+    rows = 2 if plate is None else 3
+    fig, axes = plt.subplots(rows, 3, figsize=(12, 3.25 * rows))
+    for ax, name in zip(axes[:2].ravel(), names, strict=True):
         ax.plot(hist["time_s"], sim[name], label="simulation")
         ax.plot(target.time_s, rec[name], "o", ms=3, label="recording")
         ax.set_title(name.replace("_", " "))
         ax.set_ylabel("angle (deg)")
     for ax in axes[1]:
         ax.set_xlabel("time from touchdown (s)")
+    if plate is not None:
+        on, recorded = plate
+        simulated = on.series(res)
+        n = len(on.t)
+        t = on.t - on.t[0]
+        for k, axis in enumerate(("horizontal", "vertical")):
+            ax = axes[2, k]
+            ax.plot(t, recorded[k * n:(k + 1) * n], "k--", label="plate (low-passed)")
+            if simulated is not None:
+                ax.plot(t, simulated[k * n:(k + 1) * n], label="simulation (alike)")
+            ax.set_title(f"{axis} ground force")
+            ax.set_ylabel("force (body weights)")
+            ax.set_xlabel("time from the plate's touchdown (s)")
+        axes[2, 0].legend(fontsize=8)
+        comp = summary["components"]
+        axes[2, 2].axis("off")
+        axes[2, 2].text(0.0, 0.5, "\n".join(f"{k}: {v:.2f}" for k, v in comp.items()),
+                        fontsize=8, va="center")
     axes[0, 0].legend(fontsize=8)
     label = "SYNTHETIC recording" if summary["synthetic_recording"] else "recording"
     fig.suptitle(f"Matching simulation vs {label}: score {summary['score_pct']:.1f} % "
