@@ -118,6 +118,7 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
     rescored = rescore(rows)
     out = {"budget": budget, "evaluations": evaluations, "trials": list(trials),
            "force_plates": force_plates, "polish": polish,
+           "matches_from": None if matches_from is None else str(matches_from),
            "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
            "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
     (out_dir / "gap_rematch.json").write_text(json.dumps(out, indent=1))
@@ -172,8 +173,10 @@ def markdown(out: dict) -> str:
              f"trial matched from the starting guess (`{out['budget']}` budget"
              + (f", capped at {out['evaluations']} evaluations" if out["evaluations"] else "")
              + "), the joint attribution on the matches"
-             + (" with each trial's force plate beside its video (the matches use the video)"
-                if out.get("force_plates") else "")
+             + ((" with each trial's force plate beside its video (the matches reused from "
+                 f"{out['matches_from']}, made on the video)" if out.get("matches_from") else
+                 " with each trial's force plate beside its video, every trial matched on "
+                 "both") if out.get("force_plates") else "")
              + (", each match polished on the compared channels first" if out.get("polish")
                 else "")
              + " (threshold factor "
