@@ -157,7 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     syn = sub.add_parser("synthesize", help="write SYNTHETIC recordings with effects withheld",
                          description="Write the trials of the shipped recordings as the "
                          "paper's model plus the named effects would jump them (landmarks "
-                         "with digitising noise, labelled SYNTHETIC); the effects and "
+                         "with digitising noise and a force plate beside each trial, "
+                         "<trial>_force.csv, labelled SYNTHETIC); the effects and "
                          "magnitudes go to truth.toml, which no diagnosis code reads.")
     syn.add_argument("--effect", action="append", default=[], metavar="NAME=MAGNITUDE",
                      help="an effect to add, MAGNITUDE 0..1 across its realistic range "
