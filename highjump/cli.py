@@ -187,11 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     dia.add_argument("--fitting-noise", type=Path, metavar="GAP_REMATCH_JSON",
                      help="a `gap-validate --rematch` result: raise each candidate's threshold "
                      "to what its no-effect cases reach (the matches' own fitting noise)")
-    dia.add_argument("--polish", type=int, default=0, metavar="EVALUATIONS",
-                    help="polish each match first: least squares of its activations and "
-                    "stiffness factors on the compared channels (at most EVALUATIONS residual "
-                    "evaluations per trial, each Jacobian 58 simulations more; about a minute "
-                    "per trial at 12), then linearise there (0: at the match)")
+    _add_polish(dia)
     dia.add_argument("--force-plates", action="store_true",
                      help="compare each trial's force plate (<recording>_force.csv beside "
                      "its recording: ground force over the plate's contact) as well as the "
@@ -218,11 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
                     metavar="SUMMARY", dest="trial_matches",
                     help="the match of another trial (repeatable): every case records each "
                     "trial with the same effects, attributed jointly")
-    gv.add_argument("--polish", type=int, default=0, metavar="EVALUATIONS",
-                    help="polish each match first: least squares of its activations and "
-                    "stiffness factors on the compared channels (at most EVALUATIONS residual "
-                    "evaluations per trial, each Jacobian 58 simulations more; about a minute "
-                    "per trial at 12), then linearise there (0: at the match)")
+    _add_polish(gv)
     gv.add_argument("--force-plates", action="store_true",
                     help="each trial's force plate (beside its recording) joins the video "
                     "in the attribution (with --rematch: every case's recordings get plates "
@@ -263,6 +255,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="PNG to write")
     act.set_defaults(func=commands.plot_activations)
     return parser
+
+
+def _add_polish(parser) -> None:
+    parser.add_argument("--polish", type=int, default=0, metavar="EVALUATIONS",
+                        help="polish each match first: least squares of its activations and "
+                        "stiffness factors on the compared channels (at most EVALUATIONS "
+                        "residual evaluations per trial, each Jacobian 58 simulations more; "
+                        "about a minute per trial at 12), then linearise there (0: at the "
+                        "match)")
 
 
 def main(argv=None) -> int:

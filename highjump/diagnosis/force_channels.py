@@ -62,26 +62,37 @@ class PlateComparison:
               n_points: int = 40, cutoff_hz: float = CUTOFF_HZ) -> PlateComparison:
         """With the floor and bias of `draws` noisy copies of the simulated plate."""
         out = cls.on(plate, body_weight_n, n_points, cutoff_hz)
-        clean = out.series(result)
-        if clean is None:
+        force = out.aligned_force(result)
+        if force is None:
             raise ValueError("the simulation to compare never loads the plate")
-        dev = np.array([out.series(result, rng) - clean for _ in range(draws)])
+        clean = out._at_grid(force)
+        sigma = plate.noise_sigma_n
+        dev = np.array([out._at_grid(force + rng.normal(0.0, sigma, force.shape)) - clean
+                        for _ in range(draws)])
         out.floor = np.sqrt(np.mean(dev ** 2, axis=0))
         out.bias = np.mean(dev, axis=0) / out.floor
         return out
 
-    def series(self, result, rng=None) -> np.ndarray | None:
-        """The simulation on this plate, filtered, at the grid (BW): x then y."""
+    def aligned_force(self, result) -> np.ndarray | None:
+        """The simulation's ground force at the plate's samples (N, unfiltered), its
+        threshold crossing on the recorded one's; None if it never loads the plate."""
         crossing = simulated_crossing_s(result)
         if crossing is None:
             return None
-        times = self.plate.time_s
-        force = simulated_force(result, times - (self.touchdown_s - crossing))
+        return simulated_force(result, self.plate.time_s - (self.touchdown_s - crossing))
+
+    def series(self, result, rng=None) -> np.ndarray | None:
+        """The simulation on this plate, filtered, at the grid (BW): x then y."""
+        force = self.aligned_force(result)
+        if force is None:
+            return None
         if rng is not None:
             force = force + rng.normal(0.0, self.plate.noise_sigma_n, force.shape)
-        return self._at_grid(lowpass(force, self.plate.rate_hz, self.cutoff_hz))
+        return self._at_grid(force)
 
-    def _at_grid(self, filtered: np.ndarray) -> np.ndarray:
+    def _at_grid(self, force: np.ndarray) -> np.ndarray:
+        """Low-passed, read at the grid, in body weights: x then y."""
+        filtered = lowpass(force, self.plate.rate_hz, self.cutoff_hz)
         times = self.plate.time_s
         return np.concatenate([np.interp(self.t, times, filtered[:, k])
                                for k in range(2)]) / self.body_weight_n
@@ -92,7 +103,7 @@ class PlateComparison:
 
     def recorded_series(self) -> np.ndarray:
         """The recorded plate, filtered, at the grid (BW): x then y."""
-        return self._at_grid(lowpass(self.plate.force_n, self.plate.rate_hz, self.cutoff_hz))
+        return self._at_grid(self.plate.force_n)
 
     def recorded_vector(self) -> np.ndarray:
         return self.recorded_series() / self.floor
