@@ -145,6 +145,8 @@ def generate(sym: Symbolics) -> str:
         ", ".join(lbl for lbl, _ in sym.outputs["joint_angles"]) + ".",
         "segment_angles": "Absolute segment angles (rad, anticlockwise from +x): " +
         ", ".join(lbl for lbl, _ in sym.outputs["segment_angles"]) + ".",
+        "free_foot_heights": "Heights of the free foot's toe and heel points (m): " +
+        ", ".join(lbl for lbl, _ in sym.outputs["free_foot_heights"]) + ".",
         "prescribed_torques": "Torques (N m, on the joint angle: power = torque * omega) "
         "driving the prescribed joints, given the accelerations udot: " +
         ", ".join(lbl for lbl, _ in sym.outputs.get("prescribed_torques", ())) + ".",

@@ -266,6 +266,17 @@ def derive(variant: Variant) -> Symbolics:
         x, y = vec_xy(pt.pos_from(O))
         landmarks += [(f"{name}_x", x), (f"{name}_y", y)]
     outputs["landmarks"] = landmarks
+    # The free foot, held at right angles to the free shank with the takeoff foot's geometry
+    # (frame x = knee -> ankle, so forward is y and up is -x): it has no ground contact, so
+    # the integrator stops a takeoff whose free foot reaches the ground.
+    free = frames["free_shank"]
+    free_ankle = dict(named_points)["free_ankle"]
+    free_foot = []
+    for name in ("toe", "heel"):
+        pt = free_ankle.locatenew(f"free_{name}",
+                                  p(f"{name}_x") * free.y - p("sole_y") * free.x)
+        free_foot.append((f"free_{name}_y", vec_xy(pt.pos_from(O))[1]))
+    outputs["free_foot_heights"] = free_foot
     outputs["segment_angles"] = [(f"phi_{n}", plain(phis[n])) for n in SEGMENT_NAMES]
     # Figure 1 joint angles (docs/conventions.md): generalised or prescribed, plus the trunk
     joint_angles = []

@@ -67,6 +67,12 @@ def history_columns(sim: Simulator, result: TakeoffResult) -> dict:
     for point in ("toe", "heel"):
         for axis in ("x", "y"):
             cols[f"{point}_{axis}_m"] = kin[:, ki[f"{point}_{axis}"]]
+    free = np.zeros((len(t), len(eom.FREE_FOOT_HEIGHTS)))
+    for k, tk in enumerate(t):
+        eom.free_foot_heights(state[k, :NQ], state[k, NQ:2 * NQ], sim.model.prescribed.at(tk),
+                              sim.model.p, free[k])
+    for i, name in enumerate(eom.FREE_FOOT_HEIGHTS):
+        cols[f"{name}_m"] = free[:, i]
     for k, name in enumerate(GENERATOR_NAMES):
         cols[f"{name}_torque_n_m"] = aux[:, AUX_TORQUES][:, k]
         cols[f"{name}_activation"] = aux[:, AUX_ACTIVATIONS][:, k]

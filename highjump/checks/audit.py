@@ -153,6 +153,9 @@ def history_metrics(cols: dict, body_weight_n: float) -> dict:
     for c in CONTACT_POINTS:
         out[f"{c}_travel_loaded_m"] = loaded_travel_m(np.asarray(cols[f"{c}_x_m"], float),
                                                       fy[c])
+    if "free_toe_y_m" in cols:  # histories written before session 9 lack the free foot
+        out["free_foot_clearance_m"] = float(min(np.min(cols["free_toe_y_m"]),
+                                                 np.min(cols["free_heel_y_m"])))
     return out
 
 
@@ -163,6 +166,7 @@ LABELS = {"peak_vertical_force_bw": "peak vertical ground force",
            "toe_travel_loaded_m": "toe travel while loaded",
            "heel_travel_loaded_m": "heel travel while loaded",
            "com_drop_before_plant_m": "mass-centre drop before the plant",
+           "free_foot_clearance_m": "lowest point of the free (swing) foot",
            "energy_relative_residual": "energy budget relative residual",
            "resimulated_peak_height_difference_m": "re-simulated minus stored peak height",
            "half_step_peak_height_difference_m": "peak height at half the step minus at it"}

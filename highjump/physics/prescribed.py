@@ -77,19 +77,36 @@ def quintic_to_rest(theta0, omega0, theta1, duration):
     return np.array([theta0, omega0, 0.0, c3, c4, c5])
 
 
+def rest_to_rest(theta0, theta1, duration):
+    """Coefficients (ascending) of the quintic from rest at theta0 to rest at theta1."""
+    return quintic_to_rest(theta0, 0.0, theta1, duration)
+
+
 def interim_motion(table1: dict, spec: dict) -> PrescribedMotion:
     """The interim elbow and free-knee history used until the recording provides splines.
 
-    Each joint starts at Table 1's angle and rate, follows a quintic to rest at a target
-    angle by a target time (spec, in the data file), then holds.
+    Each joint starts at Table 1's angle and rate and follows a quintic to rest at a target
+    angle by a target time (spec, in the data file); a joint with a final stage then moves
+    rest to rest to its final angle by the final time; then it holds.
     """
     pieces = []
     for joint in ("elbow", "free_knee"):
         th0, om0 = table1[joint]
-        th1, t1 = spec[joint]
-        c = quintic_to_rest(th0, om0, th1, t1)
+        th1, t1, *final = spec[joint]
+        stages = [quintic_to_rest(th0, om0, th1, t1)]
+        times = [0.0, t1]
+        if final:
+            th2, t2 = final
+            if not t2 > t1:
+                raise ValueError(f"{joint}: final time {t2} s must come after the target "
+                                 f"time {t1} s")
+            stages.append(rest_to_rest(th1, th2, t2 - t1))
+            times.append(t2)
+            th1 = th2
         hold = np.zeros(N_COEFFS)
         hold[0] = th1
-        pieces.append(PPoly(np.column_stack([c, hold])[::-1], np.array([0.0, t1, 10.0])))
+        stages.append(hold)
+        times.append(max(10.0, times[-1] + 1.0))
+        pieces.append(PPoly(np.column_stack(stages)[::-1], np.array(times)))
     return PrescribedMotion(pieces, ("elbow", "free_knee"),
                             source="interim: quintic from Table 1 to rest, then hold")

@@ -28,13 +28,15 @@ DEFAULT_MAX_TIME_S = 0.5
 DEFAULT_MAX_DEPTH_M = 0.06
 FLIGHT_WINDOW_S = 0.1
 
-TAKEOFF, NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP, NO_TAKEOFF = range(5)
+TAKEOFF, NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP, NO_TAKEOFF, FREE_FOOT_DOWN = range(6)
 STATUS = {
     TAKEOFF: "takeoff",
     NOT_FINITE: "state became non-finite (NaN or inf)",
     NOT_POSITIVE_DEFINITE: "mass matrix not positive definite",
     TOO_DEEP: "a foot point penetrated the ground beyond the depth bound",
     NO_TAKEOFF: "no takeoff within the time limit",
+    FREE_FOOT_DOWN: "the free (swing) foot reached the ground, which the model has no contact "
+                    "for: not a one-footed takeoff",
 }
 
 
@@ -50,11 +52,14 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
     has taken off, so a hop or a skate ends the takeoff. A point in the ground whose pad
     recovers slower than it rises carries no force for a moment without leaving
     (depth-proportional damping); the audit reports such gaps, airborne ones included.
+    The free foot has no ground contact: a run whose free toe or heel reaches the ground
+    stops (FREE_FOOT_DOWN), so no result swings it through the floor.
     """
     p, contact, anchors = model.p, model.contact, model.anchors
     pp_breaks, pp_coefs, pp_n = model.pp_breaks, model.pp_coefs, model.pp_n
     r, kin = work[2], work[4]
     f = np.empty(4)
+    free_foot = np.empty(2)
     max_steps = hist_y.shape[0] - 1
     for n in range(max_steps):
         t = n * dt
@@ -70,6 +75,9 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
         eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, p, kin)
         if kin[1] < -max_depth or kin[5] < -max_depth:
             return TOO_DEEP, n + 1
+        eom.free_foot_heights(y[:NQ], y[NQ:2 * NQ], r, p, free_foot)
+        if free_foot[0] < 0.0 or free_foot[1] < 0.0:
+            return FREE_FOOT_DOWN, n + 1
         in_ground = forces.update_anchors(kin, anchors, contact, f)
         if not in_ground and kin[3] >= 0.0 and kin[7] >= 0.0:  # out and moving away
             return TAKEOFF, n + 1

@@ -59,11 +59,30 @@ def touchdown_from_tables(data: dict, where: str) -> dict:
         td[name] = (math.radians(number("touchdown", f"{name}_deg", "deg")),
                     math.radians(number("touchdown", f"{name}_deg_s", "deg/s")))
     if "interim_prescribed" in data:
-        td["interim_prescribed"] = {
-            j: (math.radians(number("interim_prescribed", f"{j}_target_deg", "deg")),
-                number("interim_prescribed", f"{j}_target_time_s", "s"))
-            for j in ("elbow", "free_knee")}
+        td["interim_prescribed"] = {j: _interim_stages(data["interim_prescribed"], j, number,
+                                                       where)
+                                    for j in ("elbow", "free_knee")}
     return td
+
+
+def _interim_stages(table: dict, joint: str, number, where: str) -> tuple:
+    """(target rad, target time s[, final rad, final time s]) of one interim history."""
+    stages = (math.radians(number("interim_prescribed", f"{joint}_target_deg", "deg")),
+              number("interim_prescribed", f"{joint}_target_time_s", "s"))
+    final = [f"{joint}_final_deg", f"{joint}_final_time_s"]
+    present = [k for k in final if k in table]
+    if not present:
+        return stages
+    if len(present) == 1:
+        missing = next(k for k in final if k not in table)
+        raise TouchdownFileError(f"{where}: 'interim_prescribed.{present[0]}' needs "
+                                 f"'interim_prescribed.{missing}' too")
+    t_final = number("interim_prescribed", final[1], "s")
+    if not t_final > stages[1]:
+        raise TouchdownFileError(
+            f"{where}: 'interim_prescribed.{final[1]}' = {t_final!r}: expected a time after "
+            f"'{joint}_target_time_s' ({stages[1]!r} s)")
+    return stages + (math.radians(number("interim_prescribed", final[0], "deg")), t_final)
 
 
 def configuration(td: dict) -> tuple[np.ndarray, np.ndarray]:
