@@ -217,6 +217,7 @@ def synthesize(args) -> int:
 def diagnose(args) -> int:
     import json
 
+    from highjump.diagnosis.options import RefitOptions
     from highjump.diagnosis.run import diagnose
     from highjump.studies.objectives import MatchedModel
 
@@ -228,8 +229,7 @@ def diagnose(args) -> int:
     out = diagnose(MatchedModel(args.match), args.out, floor_draws=args.draws,
                    seed=args.seed, split=args.split,
                    others=[MatchedModel(m) for m in args.trial_matches], fitting_noise=fitting,
-                   force_plates=args.force_plates, polish=args.polish,
-                   inputs=args.refit_inputs, step_floor=args.step_floor)
+                   options=RefitOptions.from_args(args))
     print(f"where: {out['where']}")
     print(f"which: {out['verdict']}")
     if args.split:
@@ -245,6 +245,7 @@ def diagnose(args) -> int:
 def gap_validate(args) -> int:
     import sys
 
+    from highjump.diagnosis.options import RefitOptions
     from highjump.diagnosis.run import gap_validate
     from highjump.distribute import SchedulerUnreachable, SweepFailed, sweep_client
     from highjump.studies.objectives import MatchedModel
@@ -259,18 +260,14 @@ def gap_validate(args) -> int:
                                                               args.case_indices]
                 out = validate_rematch(args.out, client=client, cases=picked,
                                        numbers=args.case_indices,
-                                       force_plates=args.force_plates, polish=args.polish,
-                                       matches_from=args.matches_from,
-                                       inputs=args.refit_inputs,
-                                       step_floor=args.step_floor)
+                                       options=RefitOptions.from_args(args),
+                                       matches_from=args.matches_from)
                 kind, name = "cases end to end", "gap_rematch"
             else:
                 out = gap_validate(MatchedModel(args.match), args.out, seed=args.seed,
                                    client=client, cases_dir=args.cases or args.out / "cases",
                                    others=[MatchedModel(m) for m in args.trial_matches],
-                                   force_plates=args.force_plates, polish=args.polish,
-                                   inputs=args.refit_inputs,
-                                   step_floor=args.step_floor)
+                                   options=RefitOptions.from_args(args))
                 kind, name = "test cases", "gap_validation"
     except (SchedulerUnreachable, SweepFailed) as err:
         print(f"highjump: error: {err}", file=sys.stderr)

@@ -3,6 +3,7 @@ for the simulation the bounded least-squares fit lands on the exact solution, an
 returns a point worse than the match."""
 
 import numpy as np
+import pytest
 
 from highjump.diagnosis import polish as P
 from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
@@ -123,3 +124,22 @@ def test_touchdown_refit_is_the_prior_weighted_least_squares_point(monkeypatch):
     np.testing.assert_allclose(out.input_offsets, exact[58:], atol=1e-6 * sigma[0])
     np.testing.assert_allclose(out.factors, exact[55:58], atol=1e-6)
     assert set(out.as_dict()["input_offsets_si"]) == set(TN.NAMES)
+
+
+def test_refit_options_round_trip_and_refuse_bad_values():
+    from types import SimpleNamespace
+
+    from highjump.diagnosis.options import RefitOptions
+
+    args = SimpleNamespace(force_plates=True, polish=12, refit_inputs=True, step_floor=False)
+    opts = RefitOptions.from_args(args)
+    assert opts.as_dict() == {"force_plates": True, "polish": 12, "refit_inputs": True,
+                              "step_floor": False}
+    assert RefitOptions.coerce(opts.as_dict()) == opts
+    assert RefitOptions.coerce(None) == RefitOptions()
+    assert "polished" in opts.phrases() and "inputs" in opts.phrases()
+    assert RefitOptions().phrases() == ""
+    with pytest.raises(ValueError, match="unknown refit options"):
+        RefitOptions.coerce({"polsh": 3})
+    with pytest.raises(ValueError, match="polish = -1"):
+        RefitOptions(polish=-1)

@@ -5,6 +5,7 @@ are in docs/results/quick/gap_rematch/gap_rematch.md."""
 
 import json
 
+from highjump.diagnosis.options import RefitOptions
 from highjump.validation import gap_rematch as gr
 
 CASES = ({"truth": [], "magnitudes": {}, "seed": 11},
@@ -38,7 +39,8 @@ def test_two_cases_end_to_end_and_a_rerun_skips_them(tmp_path, monkeypatch):
     # the same matches diagnosed again with force plates: recordings and matches reused
     # (nothing synthesized or matched again), plates added beside the recordings
     plates = gr.validate_rematch(tmp_path / "plates", cases=CASES, trials=("main", "fast"),
-                                 floor_draws=6, null_draws=4, force_plates=True,
+                                 floor_draws=6, null_draws=4,
+                                 options=RefitOptions(force_plates=True),
                                  matches_from=tmp_path / "cases")
     assert plates["force_plates"]
     for k, row in enumerate(plates["rows"]):

@@ -258,6 +258,7 @@ REPORT_COLUMNS = (
     ("longest_unloaded_gap_s", "unloaded gap [ms]", 1e3, "{:.1f}"),
     ("foot_travel_loaded_m", "foot travel loaded [mm]", 1e3, "{:.0f}"),
     ("com_drop_before_plant_m", "CoM drop before plant [mm]", 1e3, "{:.0f}"),
+    ("free_foot_clearance_m", "free foot clearance [mm]", 1e3, "{:.0f}"),
     ("generator_peak_torque_ratio", "peak torque / max", 1.0, "{:.2f}"),
     ("energy_relative_residual", "energy residual [%]", 100.0, "{:.2g}"),
     ("half_step_peak_height_difference_m", "half step: height change [mm]", 1e3, "{:.1f}"),

@@ -52,9 +52,7 @@ def markdown(table: dict, figure: str) -> str:
         cells = [f"{by[(c, p)]['rms_residual']:.3g} ({by[(c, p)]['floor_units']:.1f}x)"
                  for p in PHASES]
         lines.append(f"| {WORDS[c]} [{unit_of(c)}] | " + " | ".join(cells) + " |")
-    lines += ["", "Cells: rms residual in the channel's unit (in units of the noise floor).",
-              "Not yet diagnosed: which unmodelled effect causes the gap and how far it "
-              "shrinks once added (issue 9).", ""]
+    lines += ["", "Cells: rms residual in the channel's unit (in units of the noise floor).", ""]
     return "\n".join(lines)
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from highjump.diagnosis import which
 from highjump.diagnosis.comparison import Comparison
+from highjump.diagnosis.options import PLAIN, RefitOptions
 from highjump.diagnosis.report import split_markdown, write_where
 from highjump.diagnosis.where import where
 from highjump.match.objective import read_recording
@@ -28,13 +29,9 @@ def trial_plate(matched):
 
 
 def _linearise(matched, floor_draws: int, seed: int, progress=None,
-               force_plates: bool = False, polish: int = 0, inputs: bool = False,
-               step_floor: bool = False):
-    """The linearisation at the match, or with `polish` > 0 at the match polished on the
-    compared channels (highjump.diagnosis.polish, at most `polish` residual evaluations).
-    `inputs`: the measured inputs (touchdown state, prescribed histories) join the polish and
-    the refit the attribution projects away (highjump.diagnosis.input_nuisance).
-    `step_floor`: the simulation's step error joins the floor (Comparison.add_step_floor)."""
+               options: RefitOptions = PLAIN):
+    """The linearisation at the match, compared and refitted as `options` say (with
+    options.polish > 0 at the match polished on the compared channels first)."""
     if matched.effects.names:
         raise ValueError(f"{matched.summary_path}: the match has effects added "
                          f"({', '.join(matched.effects.names)}); the diagnosis tests candidates "
@@ -43,16 +40,17 @@ def _linearise(matched, floor_draws: int, seed: int, progress=None,
     processed = matched.processed
     recorded = read_recording(matched.recording)
     controls = sim.feasible_controls(matched.match_parameters)
-    plate = trial_plate(matched) if force_plates else None
+    plate = trial_plate(matched) if options.force_plates else None
+    inputs, step_floor = options.refit_inputs, options.step_floor
     comp = Comparison.build(sim, controls, recorded, processed, draws=floor_draws, seed=seed,
                             plate=plate, step_floor=step_floor, inputs=inputs)
     factors, polished = matched.factors, None
-    if polish:
+    if options.polish:
         from highjump.diagnosis.comparison import variant
         from highjump.diagnosis.polish import polish as polish_fit
         from highjump.effects import EffectSet
 
-        polished = polish_fit(comp, sim, controls, factors, max_evaluations=polish,
+        polished = polish_fit(comp, sim, controls, factors, max_evaluations=options.polish,
                               progress=progress, inputs=inputs)
         controls, factors = polished.controls, polished.factors
         sim = variant(sim, factors, EffectSet(), polished.input_offsets)
@@ -69,24 +67,21 @@ def _trial_name(matched) -> str:
 
 
 def linearise_trials(matched, others, floor_draws: int, seed: int, progress=print,
-                     force_plates: bool = False, polish: int = 0, inputs: bool = False,
-                     step_floor: bool = False):
+                     options: RefitOptions = PLAIN):
     """One trial's linearisation, or with `others` (matches of other trials of the same
-    athlete and track) the joint one (highjump.diagnosis.trials); `force_plates`: each
-    trial's force plate joins its video (highjump.diagnosis.force_channels)."""
+    athlete and track) the joint one (highjump.diagnosis.trials); every trial compared and
+    refitted as `options` say."""
     from highjump.diagnosis.trials import JointLinearisation
 
     progress(f"linearising the match of {_trial_name(matched)} (58 parameter and 15 effect "
              "runs)")
-    lin = _linearise(matched, floor_draws, seed, progress, force_plates, polish, inputs,
-                     step_floor)
+    lin = _linearise(matched, floor_draws, seed, progress, options)
     if not others:
         return lin
     lins, names = [lin], [_trial_name(matched)]
     for other in others:
         progress(f"linearising the match of {_trial_name(other)}")
-        lins.append(_linearise(other, floor_draws, seed, progress, force_plates, polish,
-                               inputs, step_floor))
+        lins.append(_linearise(other, floor_draws, seed, progress, options))
         names.append(_trial_name(other))
     if len(set(names)) < len(names):
         raise ValueError(f"the matches name the same trial twice: {names}")
@@ -108,8 +103,7 @@ def verdict(result: dict) -> str:
 def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
              progress=print, split: bool = True, split_draws: int = 24,
              others=(), fitting_noise: dict | None = None,
-             force_plates: bool = False, polish: int = 0,
-             inputs: bool = False, step_floor: bool = False) -> dict:
+             options: RefitOptions = PLAIN) -> dict:
     """Where (by channel and phase), which effect (linearised attribution), how far the gap
     shrinks and what the stiffness factors were standing in for; with `split`, the
     angle-driven split (highjump.diagnosis.split: split.json, split.png). Writes
@@ -118,17 +112,13 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
     shared by the trials, each trial held out in turn (highjump.diagnosis.trials).
     `fitting_noise`: each candidate's largest gain on end-to-end no-effect cases (a
     `gap-validate --rematch` run); the thresholds are raised to THRESHOLD_FACTOR x those.
-    `force_plates`: each trial's force plate (beside its recording) joins the attribution.
-    `polish`: each match is first polished on the compared channels (highjump.diagnosis.polish,
-    at most `polish` residual evaluations per trial) and the attribution linearised there.
-    `inputs`: the measured inputs are refitted too (highjump.diagnosis.input_nuisance).
-    `step_floor`: the simulation's step error joins the floor."""
+    `options`: how each match is compared and refitted first (force plates, polish, measured
+    inputs, step floor: highjump.diagnosis.options.RefitOptions)."""
     from highjump.diagnosis.trials import heldout_gaps
 
     table = where(matched, draws=12, seed=seed)
     write_where(out_dir, table)
-    lin = linearise_trials(matched, others, floor_draws, seed, progress, force_plates, polish,
-                           inputs, step_floor)
+    lin = linearise_trials(matched, others, floor_draws, seed, progress, options)
     thresholds = which.null_thresholds(lin, null_draws, seed)
     if fitting_noise:
         thresholds = which.raised_thresholds(thresholds, fitting_noise)
@@ -145,10 +135,10 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
     out = {"recording": str(matched.recording), "where": table["sentence"],
            "where_ranking": table["ranking"][:10], "ranking": ranking,
            "attributed": result["attributed"], "scales": result["scales"],
-           "trials": trials, "force_plates": force_plates, "refit_inputs": inputs,
-           "step_floor": step_floor,
+           "trials": trials, "force_plates": options.force_plates,
+           "refit_inputs": options.refit_inputs, "step_floor": options.step_floor,
            "polished": dict(zip(trials, (t.polished for t in getattr(lin, "trials", [lin])),
-                                strict=True)) if polish else None,
+                                strict=True)) if options.polish else None,
            "gap_before_rms_floor": result["gap_before_rms_floor"],
            "gap_null_refit_rms_floor": result["gap_null_refit_rms_floor"],
            "gap_after_rms_floor": result["gap_after_rms_floor"],
@@ -162,9 +152,7 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
                          "trials' residual)" if len(trials) > 1 else
                          "one trial (no held-out trial: pass other trials' matches with "
                          "--trial-match)")
-           + ("; the force plates' ground force compared as well" if force_plates else "")
-           + ("; each match first polished on the compared channels (least squares, "
-              "activations and stiffness factors)" if polish else "")
+           + options.phrases()
            + ("; thresholds raised by the matches' fitting noise (end-to-end no-effect "
               "cases)" if fitting_noise else "")}
     if len(trials) > 1:
@@ -245,23 +233,18 @@ def which_markdown(out: dict, top: int = 8) -> str:
 
 def gap_validate(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
                  progress=print, client=None, cases_dir=None, others=(),
-                 force_plates: bool = False, polish: int = 0,
-                 inputs: bool = False, step_floor: bool = False) -> dict:
+                 options: RefitOptions = PLAIN) -> dict:
     """`highjump gap-validate`: the cases as a sweep (on the Dask `client` if given; each
     case's result kept in `cases_dir`, so a rerun skips the finished ones). With `others`,
     every case records each trial with the same effects and the attribution is joint."""
     from highjump.diagnosis.validate import validate
 
-    lin = linearise_trials(matched, others, floor_draws, seed, progress, force_plates, polish,
-                           inputs, step_floor)
+    lin = linearise_trials(matched, others, floor_draws, seed, progress, options)
     out = validate(lin, null_draws=null_draws, seed=seed, progress=progress, client=client,
                    cases_dir=cases_dir)
     out["match"] = str(matched.summary_path)
     out["trials"] = getattr(lin, "names", [_trial_name(matched)])
-    out["force_plates"] = force_plates
-    out["polish"] = polish
-    out["refit_inputs"] = inputs
-    out["step_floor"] = step_floor
+    out.update(options.as_dict())
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "gap_validation.json").write_text(json.dumps(out, indent=1))

@@ -19,6 +19,7 @@ import tomllib
 from pathlib import Path
 
 from highjump.diagnosis import which
+from highjump.diagnosis.options import PLAIN, RefitOptions
 from highjump.diagnosis.run import linearise_trials
 from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, attributed_row, score
 from highjump.distribute import SweepFailed, Task, run_sweep
@@ -53,14 +54,14 @@ CASES = (
 def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
              trials=TRIALS, floor_draws: int = 40, null_draws: int = 24,
              threshold_factor: float = which.THRESHOLD_FACTOR,
-             force_plates: bool = False, polish: int = 0, source: str | None = None,
-             inputs: bool = False, step_floor: bool = False) -> dict:
+             options: RefitOptions | dict | None = None, source: str | None = None) -> dict:
     """One case: recordings (and force plates), a match of every trial, the joint
-    attribution (with `force_plates`, on video and plates, and each trial matched on both;
-    with `polish`, at the matches polished on the compared channels; with `inputs`, the
-    measured inputs refitted too). `source`: the case's folder
+    attribution, each match compared and refitted as `options` say (with force plates, each
+    trial matched on video and plate too). `source`: the case's folder
     of an earlier run with its recordings and matches (only the diagnosis runs again; plates
     are added to its recordings if they have none; its matches are used as they are)."""
+    options = RefitOptions.coerce(options)
+    force_plates = options.force_plates
     folder = Path(source or folder)
     recordings = folder / "recording"
     kw = {"trials": list(trials), "track": case.get("track")}
@@ -84,8 +85,7 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
         summaries.append(out / "summary.json")
     models = [MatchedModel(s) for s in summaries]
     lin = linearise_trials(models[0], models[1:], floor_draws, 0, progress=lambda _: None,
-                           force_plates=force_plates, polish=polish, inputs=inputs,
-                           step_floor=step_floor)
+                           options=options)
     thresholds = which.thresholds_from(which.null_gains(lin, null_draws, 0), threshold_factor)
     row = attributed_row(lin, case, lin.recorded_residual(), thresholds, keep_gains=True)
     matched = [json.loads(Path(s).read_text()) for s in summaries]
@@ -96,9 +96,8 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
 
 def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=None,
                      trials=TRIALS, client=None, floor_draws: int = 40,
-                     null_draws: int = 24, force_plates: bool = False,
-                     polish: int = 0, matches_from=None, numbers=None,
-                     inputs: bool = False, step_floor: bool = False) -> dict:
+                     null_draws: int = 24, options: RefitOptions = PLAIN,
+                     matches_from=None, numbers=None) -> dict:
     """Every case end to end; writes OUT/gap_rematch.json and .md and returns the JSON.
     `matches_from`: the cases folder of an earlier run (its recordings and matches are
     reused; only the diagnosis runs again, e.g. with force plates). `numbers`: each case's
@@ -111,8 +110,7 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
                   {"case": dict(c), "folder": str(cases_dir / f"case-{k:02d}"),
                    "budget": budget, "evaluations": evaluations, "trials": list(trials),
                    "floor_draws": floor_draws, "null_draws": null_draws,
-                   "force_plates": force_plates, "polish": polish, "inputs": inputs,
-                   "step_floor": step_floor,
+                   "options": options.as_dict(),
                    "source": (None if matches_from is None
                               else str(Path(matches_from) / f"case-{k:02d}"))})
              for k, c in zip(numbers, cases, strict=True)]
@@ -124,8 +122,7 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
     rows = swept.results
     rescored = rescore(rows)
     out = {"budget": budget, "evaluations": evaluations, "trials": list(trials),
-           "force_plates": force_plates, "polish": polish, "refit_inputs": inputs,
-           "step_floor": step_floor,
+           **options.as_dict(),
            "matches_from": None if matches_from is None else str(matches_from),
            "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
            "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
