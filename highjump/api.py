@@ -50,27 +50,23 @@ def history_columns(sim: Simulator, result: TakeoffResult) -> dict:
     cols: dict = {"time_s": t}
     cols.update(joint_angle_table(sim, t, state))
     body = np.zeros((len(t), len(eom.BODY_OUTPUTS)))
-    for k, tk in enumerate(t):
-        eom.body_outputs(state[k, :NQ], state[k, NQ:2 * NQ], sim.model.prescribed.at(tk),
-                         sim.model.p, body[k])
+    kin = np.zeros((len(t), len(eom.CONTACT_KINEMATICS)))
+    free = np.zeros((len(t), len(eom.FREE_FOOT_HEIGHTS)))
+    for k, tk in enumerate(t):  # each row's generated outputs from one prescribed evaluation
+        q, u, r = state[k, :NQ], state[k, NQ:2 * NQ], sim.model.prescribed.at(tk)
+        eom.body_outputs(q, u, r, sim.model.p, body[k])
+        eom.contact_kinematics(q, u, r, sim.model.p, kin[k])
+        eom.free_foot_heights(q, u, r, sim.model.p, free[k])
     bi = {n: i for i, n in enumerate(eom.BODY_OUTPUTS)}
     cols.update(com_x_m=body[:, bi["com_x"]], com_y_m=body[:, bi["com_y"]],
                 com_vx_m_s=body[:, bi["com_vx"]], com_vy_m_s=body[:, bi["com_vy"]],
                 angular_momentum_kg_m2_s=-body[:, bi["angular_momentum_z"]])
     for k, name in enumerate(("toe_fx_n", "toe_fy_n", "heel_fx_n", "heel_fy_n")):
         cols[name] = aux[:, AUX_CONTACT][:, k]
-    kin = np.zeros((len(t), len(eom.CONTACT_KINEMATICS)))
-    for k, tk in enumerate(t):
-        eom.contact_kinematics(state[k, :NQ], state[k, NQ:2 * NQ],
-                               sim.model.prescribed.at(tk), sim.model.p, kin[k])
     ki = {n: i for i, n in enumerate(eom.CONTACT_KINEMATICS)}
     for point in ("toe", "heel"):
         for axis in ("x", "y"):
             cols[f"{point}_{axis}_m"] = kin[:, ki[f"{point}_{axis}"]]
-    free = np.zeros((len(t), len(eom.FREE_FOOT_HEIGHTS)))
-    for k, tk in enumerate(t):
-        eom.free_foot_heights(state[k, :NQ], state[k, NQ:2 * NQ], sim.model.prescribed.at(tk),
-                              sim.model.p, free[k])
     for i, name in enumerate(eom.FREE_FOOT_HEIGHTS):
         cols[f"{name}_m"] = free[:, i]
     for k, name in enumerate(GENERATOR_NAMES):

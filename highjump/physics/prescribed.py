@@ -77,11 +77,6 @@ def quintic_to_rest(theta0, omega0, theta1, duration):
     return np.array([theta0, omega0, 0.0, c3, c4, c5])
 
 
-def rest_to_rest(theta0, theta1, duration):
-    """Coefficients (ascending) of the quintic from rest at theta0 to rest at theta1."""
-    return quintic_to_rest(theta0, 0.0, theta1, duration)
-
-
 def interim_motion(table1: dict, spec: dict) -> PrescribedMotion:
     """The interim elbow and free-knee history used until the recording provides splines.
 
@@ -100,7 +95,7 @@ def interim_motion(table1: dict, spec: dict) -> PrescribedMotion:
             if not t2 > t1:
                 raise ValueError(f"{joint}: final time {t2} s must come after the target "
                                  f"time {t1} s")
-            stages.append(rest_to_rest(th1, th2, t2 - t1))
+            stages.append(quintic_to_rest(th1, 0.0, th2, t2 - t1))  # rest to rest
             times.append(t2)
             th1 = th2
         hold = np.zeros(N_COEFFS)
