@@ -110,6 +110,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
 
     from highjump.distribute import Task, run_sweep, sweep_client
+    from highjump.physics.activation import ACTIVATION_PARAMETER_NAMES
 
     out = Path(args.out) / f"opt{args.kind}"
     on_cluster = bool(args.workers or args.scheduler)
@@ -137,7 +138,10 @@ def main(argv=None) -> None:
                 "starts": [r["start"] for r in mine], "peak_heights_m": h,
                 "spread_m": float(max(h) - min(h)), "best_m": float(max(h)),
                 "evaluations": [r["evaluations"] for r in mine],
-                "minutes": [r["minutes"] for r in mine]}
+                "minutes": [r["minutes"] for r in mine],
+                # each run's solution, by name: `highjump optimise N --restart --restart-from`
+                "solutions": {r["start"]: dict(zip(ACTIVATION_PARAMETER_NAMES, r["x"],
+                                                   strict=True)) for r in mine}}
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary["strategies"], indent=1))
 

@@ -131,6 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
                      "match and force limit) scores higher on this objective, anneal once more "
                      "from it at a low temperature and keep the better (the study's own runs "
                      "are not repeated; issue 8, item 7)")
+    opt.add_argument("--restart-from", action="append", default=[], metavar="FILE",
+                     help="with --restart, also consider the solutions in FILE (a study "
+                     "summary.json, or a bench.repeats summary: e.g. full-budget repeats); "
+                     "repeatable; refused if made on another match, force limit or "
+                     "optimisation")
     opt.add_argument("--restart-t0", type=float, default=None, metavar="M",
                      help="starting temperature of the restart in m of objective "
                      "(default 0.002)")

@@ -191,18 +191,19 @@ def optimise(args) -> int:
 
 
 def _restart(args) -> int:
-    from highjump.studies.restart import FINISH_T0_M, restart_study
+    from highjump.studies.restart import FINISH_T0_M, restart_study, source_label
 
     r = restart_study(args.n, results=args.results, budget=args.budget, seed=args.seed,
                       workers=args.workers, t0_m=args.restart_t0 or FINISH_T0_M,
-                      resume=args.resume, fresh=args.fresh, progress=not args.no_progress)
-    scores = ", ".join(f"Opt {j} {v:.4f} m" for j, v in sorted(r["scores_m"].items()))
-    print(f"optimisation {args.n}'s objective at each study's solution: {scores}")
+                      resume=args.resume, fresh=args.fresh, progress=not args.no_progress,
+                      restart_from=args.restart_from)
+    scores = ", ".join(f"{source_label(j)} {v:.4f} m" for j, v in r["scores_m"].items())
+    print(f"optimisation {args.n}'s objective at each solution: {scores}")
     if not r["restarted"]:
         print(f"no other solution scores higher than Opt {args.n}'s own: nothing to restart")
         return 0
     s, run = r["summary"], r["run"]
-    print(f"restart from Opt {r['source']}'s solution: {run['objective_m']:.4f} m after "
+    print(f"restart from {source_label(r['source'])}: {run['objective_m']:.4f} m after "
           f"{run['evaluations']} evaluations ({run['termination']}, {run['minutes']:.1f} min); "
           f"the study's best is now {s['best_run']}, {s['objective_m']:.4f} m")
     return 0
