@@ -320,6 +320,60 @@ def test_restart_from_a_stricter_solution_that_beats_the_looser_study(match_summ
     assert not again["restarted"]
 
 
+def test_restart_from_a_repeats_file_on_a_copy_of_the_match(match_summary, tmp_path):
+    """--restart-from: a bench.repeats summary's run that beats the study is restarted from
+    (kept as restart_from_<strategy>_<start>) even when its match is a copy in another folder;
+    a file of another optimisation, another force limit or another match is refused by name."""
+    from highjump.optimise import BUDGETS, run_optimiser
+    from highjump.optimise.annealing import Annealer
+    from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
+    from highjump.studies.restart import restart_study, same_match
+    from highjump.studies.run import run_study, study_dir
+
+    s1 = run_study(1, match_summary=match_summary, results=tmp_path, workers=1,
+                   progress=False, evaluations=40)
+    x1 = np.array([s1["parameters"][n] for n in ACTIVATION_PARAMETER_NAMES])
+    longer = run_optimiser(Annealer.for_budget(x1, LOWER_BOUNDS, UPPER_BOUNDS,
+                                               BUDGETS["quick"], seed=7, objective_scale=0.02,
+                                               maxevl=400),
+                           study_evaluator(MatchedModel(match_summary), 1, 1), progress=False)
+    assert longer.f > s1["objective_m"] + 1e-6
+    copy = tmp_path / "elsewhere" / "match_summary.json"
+    copy.parent.mkdir()
+    copy.write_text(match_summary.read_text())
+    other = json.loads(match_summary.read_text())
+    other["stiffness_factors"]["toe"] = 1.1
+    (tmp_path / "other_match.json").write_text(json.dumps(other))
+    assert same_match(copy, match_summary)
+    assert not same_match(tmp_path / "other_match.json", match_summary)
+
+    def repeats_file(name, **changes):
+        d = {"kind": 1, "match": str(copy), "budget": "quick", "force_limit_bw": None,
+             "strategies": {"anneal": {"starts": ["repeat_a"], "solutions": {
+                 "repeat_a": dict(zip(ACTIVATION_PARAMETER_NAMES, longer.x.tolist(),
+                                      strict=True))}}}, **changes}
+        path = tmp_path / "elsewhere" / name
+        path.write_text(json.dumps(d))
+        return path
+
+    for bad, said in ((repeats_file("k2.json", kind=2), "optimisation 2"),
+                      (repeats_file("fl.json", force_limit_bw=7.9), "another match or force"),
+                      (repeats_file("m.json", match=str(tmp_path / "other_match.json")),
+                       "another match or force")):
+        with pytest.raises(ValueError, match=said) as err:
+            restart_study(1, results=tmp_path, budget="quick", workers=1, evaluations=50,
+                          progress=False, restart_from=[bad])
+        assert str(bad) in str(err.value)
+
+    r = restart_study(1, results=tmp_path, budget="quick", workers=1, evaluations=150,
+                      progress=False, restart_from=[repeats_file("ok.json")])
+    assert r["restarted"] and r["source"] == "anneal_repeat_a"
+    assert r["scores_m"]["anneal_repeat_a"] == pytest.approx(longer.f, abs=1e-12)
+    s = json.loads((study_dir(1, tmp_path) / "summary.json").read_text())
+    assert s["best_run"] == "restart_from_anneal_repeat_a" and s["objective_m"] >= longer.f
+    assert s["runs"]["restart_from_anneal_repeat_a"]["start"] == "the run anneal_repeat_a"
+
+
 def test_restart_without_a_study_names_the_missing_summary(tmp_path, capsys):
     from highjump.cli import main
 
