@@ -177,43 +177,18 @@ def energy_budget(sim, controls, histories: dict, quadrature: str = "rk4") -> En
     """
     if quadrature not in ("rk4", "trapezoid"):
         raise ValueError(f"quadrature must be 'rk4' or 'trapezoid', not {quadrature!r}")
-    t, state, aux = histories["time_s"], histories["state"], histories["aux"]
-    if len(t) < 2:
-        raise ValueError("energy_budget needs at least one integration step of histories")
-    controls = sim.feasible_controls(controls)
+    t, state = histories["time_s"], histories["state"]
     model = sim.model
-    saved = model.anchors.copy()
-    anchors = replay_anchors(sim, t, state)
     packed = model.packed()
     # one value or one per generator (the athlete file decides)
     cc_damping = np.broadcast_to(np.asarray(model.cc_damping, dtype=np.float64), N_GEN).copy()
-    work = new_work_arrays()
-    h = float(t[1] - t[0])
-    n_steps = len(t) - 1
-    stage_p = np.zeros((n_steps + 1, 4, N_POWER))
-    k = np.zeros((4, N_STATE))
-    tmp = np.zeros(N_STATE)
-    try:
-        for n in range(n_steps + 1):
-            model.anchors[:] = anchors[n]
-            _powers(t[n], state[n], packed, controls, work, cc_damping, k[0], stage_p[n, 0])
-            _check(np.allclose(work[-1], aux[n], rtol=1e-9, atol=1e-9), n,
-                   "the recorded forces, torques and activations")
-            if n == n_steps:
-                break
-            for s, (c, dt) in enumerate(((0.5, 0.5), (0.5, 0.5), (1.0, 1.0)), start=1):
-                np.add(state[n], c * h * k[s - 1], out=tmp)
-                _powers(t[n] + dt * h, tmp, packed, controls, work, cc_damping, k[s],
-                        stage_p[n, s])
-            step = state[n] + h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
-            _check(np.allclose(step, state[n + 1], rtol=1e-9, atol=1e-12), n,
-                   "the next stored state")
-    finally:
-        model.anchors[:] = saved
-    if quadrature == "rk4":
-        works = h * np.einsum("s,nsp->p", RK4_WEIGHTS, stage_p[:-1])
-    else:
-        works = 0.5 * h * (stage_p[:-1, 0] + stage_p[1:, 0]).sum(axis=0)
+    controls = sim.feasible_controls(controls)
+
+    def powers(t_s, y, work, dy, out):
+        return _powers(t_s, y, packed, controls, work, cc_damping, dy, out)
+
+    h, stage_p = stage_values(sim, controls, histories, powers, N_POWER)
+    works = integrate(h, stage_p, quadrature)
 
     r = np.zeros(max(len(eom.PRESCRIBED), 1))
     body = np.zeros(len(eom.BODY_OUTPUTS))
@@ -240,6 +215,51 @@ def energy_budget(sim, controls, histories: dict, quadrature: str = "rk4") -> En
         energy_change_j=change, residual_j=float(residual),
         relative_residual=abs(residual) / scale if scale > 0 else math.nan,
         quadrature=quadrature)
+
+
+def stage_values(sim, controls, histories: dict, evaluate, n_out: int):
+    """`evaluate(t, y, work, dy, out)` (fills `out`, n_out values, and `dy` with rhs's
+    derivative) at the four RK4 stage points of every stored step, with the contact anchors
+    in force during it; checks that the replay gives back the recorded auxiliaries and the
+    next stored state. Returns (step h, values (n_steps + 1, 4, n_out)); the last row holds
+    the end state's values at stage 0 only."""
+    t, state, aux = histories["time_s"], histories["state"], histories["aux"]
+    if len(t) < 2:
+        raise ValueError("a stage quadrature needs at least one integration step of histories")
+    model = sim.model
+    saved = model.anchors.copy()
+    anchors = replay_anchors(sim, t, state)
+    work = new_work_arrays()
+    h = float(t[1] - t[0])
+    n_steps = len(t) - 1
+    values = np.zeros((n_steps + 1, 4, n_out))
+    k = np.zeros((4, N_STATE))
+    tmp = np.zeros(N_STATE)
+    try:
+        for n in range(n_steps + 1):
+            model.anchors[:] = anchors[n]
+            evaluate(t[n], state[n], work, k[0], values[n, 0])
+            _check(np.allclose(work[-1], aux[n], rtol=1e-9, atol=1e-9), n,
+                   "the recorded forces, torques and activations")
+            if n == n_steps:
+                break
+            for s, (c, dt) in enumerate(((0.5, 0.5), (0.5, 0.5), (1.0, 1.0)), start=1):
+                np.add(state[n], c * h * k[s - 1], out=tmp)
+                evaluate(t[n] + dt * h, tmp, work, k[s], values[n, s])
+            step = state[n] + h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
+            _check(np.allclose(step, state[n + 1], rtol=1e-9, atol=1e-12), n,
+                   "the next stored state")
+    finally:
+        model.anchors[:] = saved
+    return h, values
+
+
+def integrate(h: float, values: np.ndarray, quadrature: str = "rk4") -> np.ndarray:
+    """The time integrals of stage_values' columns: RK4 weights, or the trapezoid rule on
+    the stored states only (for comparison)."""
+    if quadrature == "rk4":
+        return h * np.einsum("s,nsp->p", RK4_WEIGHTS, values[:-1])
+    return 0.5 * h * (values[:-1, 0] + values[1:, 0]).sum(axis=0)
 
 
 def _check(ok: bool, n: int, what: str) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from highjump.checks.energy import energy_budget
+from highjump.checks.rotation import rotation_sources
 from highjump.physics.activation import shift_timings
 from highjump.physics.torque_generators import GENERATOR_NAMES
 from highjump.studies.energy_table import budget_row, energy_markdown, write_energy_table
@@ -20,6 +21,7 @@ from highjump.studies.objectives import (
     MatchedModel,
     study_evaluator,
 )
+from highjump.studies.rotation_table import rotation_markdown, rotation_row, write_rotation_table
 from highjump.studies.tables import _study_x, markdown, write_tables
 
 SHIFT_S = 0.005
@@ -167,6 +169,7 @@ def pattern_checks(t2: list[dict], t3: list[dict], h_rec: float) -> list[tuple[s
 
 def write_report(results="results") -> Path:
     from highjump.figures.activations import plot_activation_profiles
+    from highjump.figures.rotation import plot_rotation_sources
     from highjump.figures.takeoff import plot_takeoff
 
     results = Path(results)
@@ -182,13 +185,17 @@ def write_report(results="results") -> Path:
                              takeoff_time=takeoffs[4])
     _figure4(xs, figs / "figure4_knee_activations.png", takeoffs)
     sim = model.simulator
-    budgets = []
+    budgets, rotations = [], {}
     for label, x, name in [("Match", model.match_parameters, "match"),
                            *[(f"Opt {k}", xs[k], f"opt{k}") for k in (1, 2, 3, 4)]]:
         run = sim.run(x)
         plot_takeoff(sim, run, figs / f"{name}_takeoff.png")
         budgets.append(budget_row(label, energy_budget(sim, x, run.histories)))
+        rotations[label] = rotation_sources(sim, x, run.histories)
     write_energy_table(budgets, results / "tables" / "energy_budget.csv")
+    rotation_rows = [rotation_row(k, v) for k, v in rotations.items()]
+    write_rotation_table(rotation_rows, results / "tables" / "rotation_sources.csv")
+    plot_rotation_sources(rotations, figs / "rotation_sources.png")
     sens = sensitivity(model, xs[3])
     with open(results / "tables" / "sensitivity.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(sens[0]))
@@ -224,6 +231,7 @@ def write_report(results="results") -> Path:
            for r in tables["table2"] + tables["table3"] if r.get("implausible")]
           or ["- none"]),
         "", *energy_markdown(budgets),
+        *rotation_markdown(rotation_rows, rotations),
         "## The paper's pattern", "",
         *[f"- {'yes' if ok else '**no**'}: {name}: {detail}" for name, ok, detail in checks],
         "", "## Optimisation runs", "",
