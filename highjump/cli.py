@@ -163,6 +163,28 @@ def build_parser() -> argparse.ArgumentParser:
                      help="results folder holding match/ and opt1-4/; report.md goes there")
     rep.set_defaults(func=commands.report)
 
+    rot = sub.add_parser("rotation-cost", help="what takeoff rotation costs in peak height",
+                         description="For each target takeoff angular momentum (factors of "
+                         "the recording's), Opt 2's +-10 %% band centred on the target, annealed "
+                         "at a low temperature from the best known solution; writes "
+                         "studies/rotation_cost/rotation_cost.{json,csv,png} under --results. "
+                         "Done targets are kept and skipped on a rerun.")
+    rot.add_argument("--results", type=Path, default=Path("results"),
+                     help="results folder holding match/ and studies/opt1-4/")
+    rot.add_argument("--factors", type=float, nargs="+", default=None, metavar="F",
+                     help="targets as multiples of the recording's angular momentum "
+                     "(default 0 0.5 1 1.5 2 2.4: 2.4 is the paper's Opt 1, 55 / 23.4)")
+    rot.add_argument("--budget", choices=("quick", "standard"), default="quick",
+                     help="the annealing schedule of each target (default quick)")
+    rot.add_argument("--evaluations", type=int, default=None,
+                     help="evaluation limit per target (default: the budget's)")
+    rot.add_argument("--t0", type=float, default=None, metavar="M",
+                     help="starting temperature in m of objective (default 0.02, the studies')")
+    rot.add_argument("--workers", type=int, default=2, help="Numba threads (default 2)")
+    rot.add_argument("--seed", type=int, default=0)
+    rot.add_argument("--no-progress", action="store_true")
+    rot.set_defaults(func=commands.rotation_cost)
+
     rec = sub.add_parser("recording", help="regenerate the SYNTHETIC recorded trials",
                          description="Make the synthetic recordings (CSV and C3D) from the "
                          "reference model, with a fixed seed.")

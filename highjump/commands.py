@@ -209,6 +209,26 @@ def _restart(args) -> int:
     return 0
 
 
+def rotation_cost(args) -> int:
+    from highjump.studies.rotation_cost import (
+        DEFAULT_FACTORS,
+        height_at_recorded_rotation,
+        rotation_cost,
+    )
+
+    doc = rotation_cost(args.results, factors=args.factors or DEFAULT_FACTORS,
+                        budget=args.budget, evaluations=args.evaluations, seed=args.seed,
+                        workers=args.workers, progress=not args.no_progress,
+                        **({} if args.t0 is None else {"t0_m": args.t0}))
+    base = height_at_recorded_rotation(doc)
+    print(f"{'target':>8} {'AM':>6} {'height':>7} {'vs recorded rotation':>21}  [kg m^2/s, m]")
+    for p in doc["points"]:
+        print(f"{p['target_kg_m2_s']:8.1f} {p['angular_momentum_kg_m2_s']:6.1f} "
+              f"{p['peak_height_m']:7.3f} {1e3 * (p['peak_height_m'] - base):+18.1f} mm")
+    print(f"wrote {args.results / 'studies' / 'rotation_cost'}/rotation_cost.json, .csv, .png")
+    return 0
+
+
 def report(args) -> int:
     from highjump.studies.report import write_report
 

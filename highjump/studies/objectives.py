@@ -79,11 +79,15 @@ class Outcome:
                 "ankle_flight": self.ankle_flight_deg > LIMITS_DEG["ankle"]}
 
 
-def penalties_m(kind: int, angular_momentum, recorded_am, knee_flight_deg, ankle_flight_deg):
-    """(angular-momentum penalty, joint-limit penalty) in m for optimisation `kind`."""
+def penalties_m(kind: int, angular_momentum, recorded_am, knee_flight_deg, ankle_flight_deg,
+                am_target=None):
+    """(angular-momentum penalty, joint-limit penalty) in m for optimisation `kind`.
+    `am_target` (kg m^2/s): centre Opt 2's tolerance band there instead of on the recording,
+    same width and slope in % of the recording's (highjump.studies.rotation_cost)."""
     am_pen = 0.0
     if kind >= 2:
-        outside = 100 * abs(angular_momentum - recorded_am) / abs(recorded_am)
+        centre = recorded_am if am_target is None else am_target
+        outside = 100 * abs(angular_momentum - centre) / abs(recorded_am)
         am_pen = AM_PENALTY_M_PER_PCT * max(0.0, outside - AM_TOLERANCE_PCT)
     lim_pen = 0.0
     if kind >= 3:
@@ -103,11 +107,12 @@ class MatchedModel:
     """The matched simulator, built lazily (also inside each pool worker)."""
 
     def __init__(self, match_summary_path, step_s: float | None = None, effects=None,
-                 force_limit_bw: float | None = None):
+                 force_limit_bw: float | None = None, am_target_kg_m2_s: float | None = None):
         if force_limit_bw is not None and not force_limit_bw > 0:
             raise ValueError(f"force limit {force_limit_bw!r} body weights: expected a "
                              "positive number (or none)")
         self.force_limit_bw = force_limit_bw
+        self.am_target_kg_m2_s = am_target_kg_m2_s  # None: the recording's (the paper's)
         self._body_weight_n = None
         path = Path(match_summary_path)
         try:
@@ -174,7 +179,8 @@ class MatchedModel:
                            0.0, result.contact_time_s)
         am_pen, lim_pen = penalties_m(kind, result.angular_momentum_kg_m2_s,
                                       self.recorded_angular_momentum,
-                                      result.knee_flight_max_deg, result.ankle_flight_max_deg)
+                                      result.knee_flight_max_deg, result.ankle_flight_max_deg,
+                                      self.am_target_kg_m2_s)
         peak_bw = result.peak_vertical_force_n / self.body_weight_n
         force_pen = force_penalty_m(peak_bw, self.force_limit_bw)
         return Outcome(True, result.status, result.peak_height_m - am_pen - lim_pen - force_pen,
