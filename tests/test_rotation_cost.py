@@ -68,3 +68,8 @@ def test_sweep_writes_each_target_and_skips_done_ones(study):
                           progress=False)
     assert again["points"] == json.loads((out / "rotation_cost.json").read_text())["points"]
     assert [p["x"] for p in again["points"]] == [p["x"] for p in doc["points"]]
+    from highjump.studies.rotation_table import rotation_cost_markdown
+
+    text = "\n".join(rotation_cost_markdown(results))
+    assert f"| {2 * rec:.1f} | {o.angular_momentum_kg_m2_s:.1f} | {o.peak_height_m:.3f} |" in text
+    assert (results / "figures" / "rotation_cost.png").exists()

@@ -21,7 +21,12 @@ from highjump.studies.objectives import (
     MatchedModel,
     study_evaluator,
 )
-from highjump.studies.rotation_table import rotation_markdown, rotation_row, write_rotation_table
+from highjump.studies.rotation_table import (
+    rotation_cost_markdown,
+    rotation_markdown,
+    rotation_row,
+    write_rotation_table,
+)
 from highjump.studies.tables import _study_x, markdown, write_tables
 
 SHIFT_S = 0.005
@@ -232,6 +237,7 @@ def write_report(results="results") -> Path:
           or ["- none"]),
         "", *energy_markdown(budgets),
         *rotation_markdown(rotation_rows, rotations),
+        *rotation_cost_markdown(results),
         "## The paper's pattern", "",
         *[f"- {'yes' if ok else '**no**'}: {name}: {detail}" for name, ok, detail in checks],
         "", "## Optimisation runs", "",
@@ -243,7 +249,9 @@ def write_report(results="results") -> Path:
           f"{s['repeat_spread_peak_height_m']:.3f} | {_best_run(s)} |"
           for k, s in studies.items()],
         "", "(A run `restart_from_optJ` is `highjump optimise N --restart`: from Opt J's "
-        "solution, which scored higher on this objective than the study's own; not a repeat.)",
+        "solution, which scored higher on this objective than the study's own; "
+        "`restart_from_<strategy>_<start>` the same from a run of another search, "
+        "`--restart-from FILE` (e.g. full-budget repeats); not repeats.)",
         "", "## Each solution on each objective [m]", "",
         "Rows: the objective; columns: the solution. The diagonal is each study's own "
         "result; an entry above it means that study's search stopped short.", "",
