@@ -9,7 +9,7 @@ RUN_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh)
 # above it (highjump optimise --force-limit-bw; not in the paper)
 OPT_FLAGS = $(if $(FORCE_LIMIT),--force-limit-bw $(FORCE_LIMIT))
 
-.PHONY: setup derive simulate recording match match-trials tables study study-standard restarts test lint bench convergence figures clean diagnose gap-validate
+.PHONY: setup derive simulate recording match match-trials tables study study-standard restarts rotation-cost test lint bench convergence figures clean diagnose gap-validate
 
 setup: $(STAMP)
 
@@ -62,6 +62,13 @@ study-standard: $(STAMP)
 restarts: $(STAMP)
 	for n in 1 2 3 4; do $(VENV)/bin/highjump optimise $$n --restart --budget $(or $(BUDGET),quick) \
 	    --results $(or $(RESULTS),results) $(RUN_FLAGS) || exit 1; done
+	$(VENV)/bin/highjump report --results $(or $(RESULTS),results)
+
+# after a study: the best peak height at each target takeoff angular momentum (Opt 2's band
+# moved; highjump rotation-cost), then the report with its section; RESULTS=... BUDGET=...
+rotation-cost: $(STAMP)
+	$(VENV)/bin/highjump rotation-cost --results $(or $(RESULTS),results) \
+	    --budget $(or $(BUDGET),quick) $(if $(FRESH),--fresh)
 	$(VENV)/bin/highjump report --results $(or $(RESULTS),results)
 
 # the gap diagnosis of the shipped recording, and its check on withheld-effect recordings;

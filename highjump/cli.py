@@ -182,6 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="starting temperature in m of objective (default 0.02, the studies')")
     rot.add_argument("--workers", type=int, default=2, help="Numba threads (default 2)")
     rot.add_argument("--seed", type=int, default=0)
+    rot.add_argument("--fresh", action="store_true",
+                     help="discard the targets already done (default: keep and skip them)")
     rot.add_argument("--no-progress", action="store_true")
     rot.set_defaults(func=commands.rotation_cost)
 

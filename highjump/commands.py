@@ -219,7 +219,7 @@ def rotation_cost(args) -> int:
     doc = rotation_cost(args.results, factors=args.factors or DEFAULT_FACTORS,
                         budget=args.budget, evaluations=args.evaluations, seed=args.seed,
                         workers=args.workers, progress=not args.no_progress,
-                        **({} if args.t0 is None else {"t0_m": args.t0}))
+                        fresh=args.fresh, **({} if args.t0 is None else {"t0_m": args.t0}))
     base = height_at_recorded_rotation(doc)
     print(f"{'target':>8} {'AM':>6} {'height':>7} {'vs recorded rotation':>21}  [kg m^2/s, m]")
     for p in doc["points"]:

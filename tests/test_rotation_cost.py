@@ -68,6 +68,10 @@ def test_sweep_writes_each_target_and_skips_done_ones(study):
                           progress=False)
     assert again["points"] == json.loads((out / "rotation_cost.json").read_text())["points"]
     assert [p["x"] for p in again["points"]] == [p["x"] for p in doc["points"]]
+    with pytest.raises(ValueError, match="--fresh") as err:  # another schedule: refused
+        rotation_cost(results, factors=(1.0,), budget="standard", evaluations=40, workers=1,
+                      progress=False)
+    assert "rotation_cost.json" in str(err.value) and "'budget': 'quick'" in str(err.value)
     from highjump.studies.rotation_table import rotation_cost_markdown
 
     text = "\n".join(rotation_cost_markdown(results))

@@ -11,7 +11,8 @@ new problem; the same budget for every target, the recording's included). The cu
 against takeoff angular momentum says whether rotation buys height in this model, and the
 rotation sources (highjump.checks.rotation) of each point say how it is made.
 
-Each target is written to rotation_cost.json as it finishes; a rerun skips the done ones.
+Each target is written to rotation_cost.json as it finishes; a rerun skips the done ones (and
+refuses a file made with another budget, temperature or force limit unless fresh).
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ def _studies(results: Path) -> tuple[dict, dict]:
 
 def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick",
                   evaluations: int | None = None, seed: int = 0, workers: int = 2,
-                  progress: bool = True, t0_m: float = T0_M) -> dict:
+                  progress: bool = True, t0_m: float = T0_M, fresh: bool = False) -> dict:
     """The sweep; returns {"points": [...], ...} as written to
     results/studies/rotation_cost/rotation_cost.json."""
     results = Path(results)
@@ -60,12 +61,21 @@ def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick
     out = results / "studies" / "rotation_cost"
     out.mkdir(parents=True, exist_ok=True)
     path = out / "rotation_cost.json"
-    done = json.loads(path.read_text()) if path.exists() else {"points": []}
     match_path = results / "match" / "summary.json"
     recorded = MatchedModel(match_path).recorded_angular_momentum
-    doc = {"match_summary": str(match_path), "force_limit_bw": first.get("force_limit_bw"),
-           "budget": budget, "t0_m": t0_m, "recorded_angular_momentum_kg_m2_s":
-           recorded, "paper_points": PAPER_POINTS, "points": done["points"],
+    problem = {"match_summary": str(match_path), "force_limit_bw": first.get("force_limit_bw"),
+               "budget": budget, "t0_m": t0_m}
+    done = {"points": []}
+    if path.exists() and not fresh:
+        done = json.loads(path.read_text())
+        # the match is the results folder's own; the schedule and the limit must agree
+        other = {k: done.get(k) for k in ("force_limit_bw", "budget", "t0_m")
+                 if done.get(k) != problem[k]}
+        if other:
+            raise ValueError(f"{path}: made with {other}, not {problem}; rerun with --fresh "
+                             f"to start the sweep again")
+    doc = {**problem, "recorded_angular_momentum_kg_m2_s": recorded,
+           "paper_points": PAPER_POINTS, "points": done["points"],
            "source": "highjump.studies.rotation_cost: Opt 2's band centred on each target, "
                      "annealed from the best known solution on it"}
     starts = {f"Opt {k}": x for k, x in solutions.items()}
