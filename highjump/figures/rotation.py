@@ -23,13 +23,13 @@ def plot_rotation_sources(rows: dict[str, RotationSources], path, synthetic=True
     part of it made by the vertical and by the horizontal ground force (forward positive)."""
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharex=True)
     for (label, s), color in zip(rows.items(), plt.cm.tab10.colors, strict=False):
-        t_ms = 1e3 * s.time_s
+        t_s = s.time_s
         c = s.cumulative_kg_m2_s
         style = {"color": color, "lw": 2.0 if label == "Match" else 1.3,
                  "ls": "-" if label == "Match" else "--", "label": label}
-        axes[0].plot(t_ms, s.touchdown_kg_m2_s + c.sum(axis=1), **style)
-        axes[1].plot(t_ms, c[:, _VERTICAL].sum(axis=1), **style)
-        axes[2].plot(t_ms, c[:, _HORIZONTAL].sum(axis=1), **style)
+        axes[0].plot(t_s, s.touchdown_kg_m2_s + c.sum(axis=1), **style)
+        axes[1].plot(t_s, c[:, _VERTICAL].sum(axis=1), **style)
+        axes[2].plot(t_s, c[:, _HORIZONTAL].sum(axis=1), **style)
     titles = ("angular momentum about the mass centre",
               "made by the vertical force\n(foot ahead of the mass centre: backward)",
               "made by the horizontal force\n(braking below the mass centre: forward)")
