@@ -38,7 +38,8 @@ DEFAULT_FACTORS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.4)  # x the recording's angular mo
 
 
 def _studies(results: Path) -> tuple[dict, dict]:
-    """(first study summary, {kind: solution}) of the studies in `results`."""
+    """(first study summary, {kind: solution}) of the studies in `results`; the first
+    summary also gets "_points": {"Opt k": (angular momentum, peak height)} of them all."""
     summaries = {}
     for k in KINDS:
         path = study_dir(k, results) / "summary.json"
@@ -48,6 +49,8 @@ def _studies(results: Path) -> tuple[dict, dict]:
         raise ValueError(f"{results}: no study summary under studies/opt1-4; run "
                          f"`highjump optimise` first")
     first = next(iter(summaries.values()))[0]
+    first["_points"] = {f"Opt {k}": (s.get("angular_momentum_kg_m2_s"), s.get("peak_height_m"))
+                        for k, (s, _) in summaries.items()}
     return first, {k: study_solution(s, str(p)) for k, (s, p) in summaries.items()}
 
 
@@ -75,7 +78,8 @@ def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick
             raise ValueError(f"{path}: made with {other}, not {problem}; rerun with --fresh "
                              f"to start the sweep again")
     doc = {**problem, "recorded_angular_momentum_kg_m2_s": recorded,
-           "paper_points": PAPER_POINTS, "points": done["points"],
+           "paper_points": PAPER_POINTS, "study_points": first["_points"],
+           "points": done["points"],
            "source": "highjump.studies.rotation_cost: Opt 2's band centred on each target, "
                      "annealed from the best known solution on it"}
     starts = {f"Opt {k}": x for k, x in solutions.items()}
@@ -164,6 +168,11 @@ def plot_rotation_cost(doc: dict, path: Path) -> Path:
     am = [p["angular_momentum_kg_m2_s"] / rec for p in pts]
     ax.plot(am, [1e2 * (p["peak_height_m"] - base) for p in pts], "o-", color="tab:blue",
             label="this model (SYNTHETIC athlete), best height at each rotation")
+    for name, (l_, h) in doc.get("study_points", {}).items():
+        if l_ is not None and h is not None and name in ("Opt 1", "Opt 2"):
+            ax.plot(l_ / rec, 1e2 * (h - base), "D", color="0.35", ms=6)
+            ax.annotate(f"our {name}", (l_ / rec, 1e2 * (h - base)), fontsize=8,
+                        textcoords="offset points", xytext=(6, 4))
     p1, p2 = PAPER_POINTS["Opt 1"], PAPER_POINTS["Opt 2"]
     ax.plot([p2[0] / PAPER_RECORDED_AM, p1[0] / PAPER_RECORDED_AM],
             [0.0, 1e2 * (p1[1] - p2[1])], "s--", color="tab:red",
