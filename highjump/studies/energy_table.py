@@ -49,6 +49,11 @@ def budget_row(label: str, b: EnergyBudget) -> dict:
 
 def write_energy_table(rows: list[dict], path: Path) -> Path:
     """Every row with every generator's work, as CSV."""
+    return write_rows_csv(rows, path)
+
+
+def write_rows_csv(rows: list[dict], path: Path) -> Path:
+    """Rows of one report table (dicts with the same keys) as CSV, the keys as header."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))

@@ -3,12 +3,12 @@ from (highjump.checks.rotation), as a table, a CSV, a figure and a sentence for 
 
 from __future__ import annotations
 
-import csv
 import json
 import shutil
 from pathlib import Path
 
 from highjump.checks.rotation import TERMS, RotationSources, rotation_sentence
+from highjump.studies.energy_table import write_rows_csv
 
 COLUMNS = (
     ("touchdown_kg_m2_s", "at touchdown"),
@@ -29,12 +29,7 @@ def rotation_row(label: str, s: RotationSources) -> dict:
 
 
 def write_rotation_table(rows: list[dict], path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    return path
+    return write_rows_csv(rows, path)
 
 
 def rotation_markdown(rows: list[dict], sources: dict[str, RotationSources]) -> list[str]:
