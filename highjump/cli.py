@@ -181,10 +181,12 @@ def build_parser() -> argparse.ArgumentParser:
     rot.add_argument("--t0", type=float, default=None, metavar="M",
                      help="starting temperature in m of objective (default 0.02, the studies')")
     rot.add_argument("--workers", type=int, default=2, help="Numba threads (default 2)")
-    rot.add_argument("--seed", type=int, default=0)
+    rot.add_argument("--seed", type=int, default=0,
+                     help="random seed of the first target (the next ones use seed+1, ...)")
     rot.add_argument("--fresh", action="store_true",
                      help="discard the targets already done (default: keep and skip them)")
-    rot.add_argument("--no-progress", action="store_true")
+    rot.add_argument("--no-progress", action="store_true",
+                     help="print no progress")
     rot.set_defaults(func=commands.rotation_cost)
 
     rec = sub.add_parser("recording", help="regenerate the SYNTHETIC recorded trials",
