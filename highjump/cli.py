@@ -165,10 +165,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     rot = sub.add_parser("rotation-cost", help="what takeoff rotation costs in peak height",
                          description="For each target takeoff angular momentum (factors of "
-                         "the recording's), Opt 2's +-10 %% band centred on the target, annealed "
-                         "at a low temperature from the best known solution; writes "
-                         "studies/rotation_cost/rotation_cost.{json,csv,png} under --results. "
-                         "Done targets are kept and skipped on a rerun.")
+                         "the recording's), Opt 2's +-10 % band centred on the target, with the "
+                         "studies' force limit, annealed from the best known solution (the "
+                         "studies' and the targets done); writes "
+                         "studies/rotation_cost/rotation_cost.{json,csv,png} under --results "
+                         "(the report then shows them). Done targets are kept and skipped on "
+                         "a rerun. About 1-2 min a target at quick, 11 at standard, on two "
+                         "threads.")
     rot.add_argument("--results", type=Path, default=Path("results"),
                      help="results folder holding match/ and studies/opt1-4/")
     rot.add_argument("--factors", type=float, nargs="+", default=None, metavar="F",
