@@ -132,7 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "from it at a low temperature and keep the better (the study's own runs "
                      "are not repeated; issue 8, item 7)")
     opt.add_argument("--restart-from", action="append", default=[], metavar="FILE",
-                     help="with --restart, also consider the solutions in FILE (a study "
+                     help="restart (implies --restart), also considering the solutions in "
+                     "FILE (a study "
                      "summary.json, or a bench.repeats summary: e.g. full-budget repeats); "
                      "repeatable; refused if made on another match, force limit or "
                      "optimisation")

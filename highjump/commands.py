@@ -171,7 +171,7 @@ def match(args) -> int:
 
 
 def optimise(args) -> int:
-    if args.restart:
+    if args.restart or args.restart_from:  # --restart-from implies --restart
         return _restart(args)
     from highjump.studies.run import run_study
 

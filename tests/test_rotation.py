@@ -4,6 +4,8 @@ has none), and agree with the same integral taken from the exported histories.""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,9 @@ def test_report_section_and_sentence(takeoff):
     text = "\n".join(rotation_markdown(rows, {"Match": s, "Opt 1": s}))
     assert f"| at takeoff | {s.takeoff_kg_m2_s:.1f} | {s.takeoff_kg_m2_s:.1f} |" in text
     assert "by 0.0 more" in rotation_sentence(s, s)
+    more = replace(s, sources_kg_m2_s={**s.sources_kg_m2_s,
+                                       "toe_vertical": s.sources_kg_m2_s["toe_vertical"] - 5.0,
+                                       "heel_horizontal": s.sources_kg_m2_s["heel_horizontal"]
+                                       + 2.0})
+    text = rotation_sentence(s, more)
+    assert "turns it backward by 5.0 more" in text and "force forward by 2.0 more" in text

@@ -1,6 +1,8 @@
 """The four optimisations: the paper's penalty arithmetic, the robust score, a short run."""
 
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -365,6 +367,20 @@ def test_restart_from_a_repeats_file_on_a_copy_of_the_match(match_summary, tmp_p
                           progress=False, restart_from=[bad])
         assert str(bad) in str(err.value)
 
+    with pytest.raises(ValueError, match="one file at a time"):  # two files, one run name
+        restart_study(1, results=tmp_path, budget="quick", workers=1, evaluations=50,
+                      progress=False, restart_from=[repeats_file("a.json"),
+                                                    repeats_file("b.json")])
+    with pytest.raises(ValueError, match="no run's solution"):
+        restart_study(1, results=tmp_path, budget="quick", workers=1, evaluations=50,
+                      progress=False, restart_from=[repeats_file(
+                          "none.json", strategies={"anneal": {"starts": []}})])
+    # the study names its match relative to its own folder, as shipped results do
+    own = study_dir(1, tmp_path) / "summary.json"
+    doc = json.loads(own.read_text())
+    doc["match_summary"] = os.path.relpath(match_summary, own.parent)
+    assert not Path(doc["match_summary"]).exists()  # not from the working folder
+    own.write_text(json.dumps(doc))
     r = restart_study(1, results=tmp_path, budget="quick", workers=1, evaluations=150,
                       progress=False, restart_from=[repeats_file("ok.json")])
     assert r["restarted"] and r["source"] == "anneal_repeat_a"

@@ -264,7 +264,8 @@ def integrate(h: float, values: np.ndarray, quadrature: str = "rk4") -> np.ndarr
 
 def _check(ok: bool, n: int, what: str) -> None:
     if not ok:
-        raise ValueError(f"energy budget: replaying step {n} does not give back {what}; the "
+        raise ValueError(f"stage quadrature (energy budget, rotation sources): replaying step "
+                         f"{n} does not give back {what}; the "
                          "simulation's step or contact bookkeeping changed (update "
                          "highjump.checks.energy.replay_anchors)")
 

@@ -93,31 +93,38 @@ def other_solutions(kind: int, summary: dict, results=RESULTS) -> dict[int, np.n
 
 def file_solutions(kind: int, summary: dict, files, results=RESULTS) -> dict[str, np.ndarray]:
     """Solutions of optimisation `kind` in other files, on the same match and force limit:
-    a study summary (key "<file>:best") or a bench.repeats summary (one per stored run, key
-    "<strategy>_<start>"). A file of another optimisation or problem is refused by name."""
+    a study summary (key "<its folder>_best") or a bench.repeats summary (one per stored run,
+    key "<strategy>_<start>"). A file of another optimisation or problem, or one whose key
+    another file already gave, is refused by name."""
     own = study_dir(kind, results) / "summary.json"
-    out = {}
+    out, given_by = {}, {}
     for file in map(Path, files):
         other = _read_summary(file)
-        if "strategies" in other:  # bench.repeats
-            found_kind, match = other.get("kind"), other.get("match", "")
+        repeats = "strategies" in other  # bench.repeats
+        found_kind = other.get("kind") if repeats else other.get("optimisation")
+        if found_kind != kind:
+            raise ValueError(f"{file}: holds optimisation {found_kind}'s solutions, not {kind}'s")
+        if repeats:
+            match = other.get("match", "")
             runs = {f"{strategy}_{start}": x for strategy, s in other["strategies"].items()
                     for start, x in s.get("solutions", {}).items()}
             if not runs:
-                raise ValueError(f"{file}: key 'solutions' missing: a bench.repeats summary "
-                                 f"written before it stored its runs' solutions")
+                raise ValueError(f"{file}: no run's solution under 'strategies.<name>."
+                                 f"solutions' (bench.repeats stores them since session 12)")
         else:
-            found_kind, match = other.get("optimisation"), other.get("match_summary", "")
-            runs = {f"{file.parent.name}_best": other.get("parameters", {})}
-        if found_kind != kind:
-            raise ValueError(f"{file}: holds optimisation {found_kind}'s solutions, not {kind}'s")
+            match = other.get("match_summary", "")
+            runs = {f"{file.resolve().parent.name}_best": other.get("parameters", {})}
         if not _match_path(match, file).exists():
             raise ValueError(f"{file}: its match {match!r} is not found (as given, from the "
                              f"working folder, or beside the file)")
         if not _same_problem(summary, match, other.get("force_limit_bw"), file, own):
             raise ValueError(f"{file}: made on another match or force limit than {own}")
         for name, parameters in runs.items():
+            if name in out:
+                raise ValueError(f"{file}: its run {name!r} has the name of one in "
+                                 f"{given_by[name]}; restart from one file at a time")
             out[name] = study_solution({"parameters": parameters}, f"{file} ({name})")
+            given_by[name] = file
     return out
 
 
@@ -137,8 +144,8 @@ def restart_study(kind: int, results=RESULTS, budget: str = "quick", seed: int =
     path = out / "summary.json"
     summary = _read_summary(path)
     own = study_solution(summary, str(path))
-    model = MatchedModel(str(_match_path(summary["match_summary"], path)),
-                         force_limit_bw=summary.get("force_limit_bw"))
+    match = str(_match_path(summary["match_summary"], path))
+    model = MatchedModel(match, force_limit_bw=summary.get("force_limit_bw"))
     others = {**other_solutions(kind, summary, results),
               **file_solutions(kind, summary, restart_from, results)}
     evaluator = study_evaluator(model, kind, workers)
@@ -164,7 +171,7 @@ def restart_study(kind: int, results=RESULTS, budget: str = "quick", seed: int =
         res = run_optimiser(opt, evaluator, checkpoint=checkpoint,
                             resume=checkpoint if resume and checkpoint.exists() else None,
                             progress=progress,
-                            tag=f"opt{kind}:{name}:{problem_tag(summary['match_summary'], model)}")
+                            tag=f"opt{kind}:{name}:{problem_tag(match, model)}")
     finally:
         evaluator.close()
     run = run_record(model, kind, res, time.perf_counter() - began)

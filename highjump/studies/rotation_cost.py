@@ -48,6 +48,10 @@ def _studies(results: Path) -> tuple[dict, dict]:
     if not summaries:
         raise ValueError(f"{results}: no study summary under studies/opt1-4; run "
                          f"`highjump optimise` first")
+    limits = {k: s.get("force_limit_bw") for k, (s, _) in summaries.items()}
+    if len(set(limits.values())) > 1:
+        raise ValueError(f"{results}: the studies were run with different force limits "
+                         f"{limits}; rerun them with one")
     first = next(iter(summaries.values()))[0]
     first["_points"] = {f"Opt {k}": (s.get("angular_momentum_kg_m2_s"), s.get("peak_height_m"))
                         for k, (s, _) in summaries.items()}
@@ -58,8 +62,12 @@ def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick
                   evaluations: int | None = None, seed: int = 0, workers: int = 2,
                   progress: bool = True, t0_m: float = T0_M, fresh: bool = False) -> dict:
     """The sweep; returns {"points": [...], ...} as written to
-    results/studies/rotation_cost/rotation_cost.json."""
+    results/studies/rotation_cost/rotation_cost.json. The match is the results folder's
+    (results/match/summary.json, as the report's); factor 1 (the recording's rotation, the
+    curve's reference) is always included."""
     results = Path(results)
+    if not any(abs(f - 1.0) < 1e-12 for f in factors):  # the curve's reference
+        factors = (1.0, *factors)
     first, solutions = _studies(results)
     out = results / "studies" / "rotation_cost"
     out.mkdir(parents=True, exist_ok=True)
@@ -74,6 +82,9 @@ def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick
         # the match is the results folder's own; the schedule and the limit must agree
         other = {k: done.get(k) for k in ("force_limit_bw", "budget", "t0_m")
                  if done.get(k) != problem[k]}
+        old_am = done.get("recorded_angular_momentum_kg_m2_s")
+        if old_am is None or abs(old_am - recorded) > 1e-9:  # the match was redone
+            other["recorded_angular_momentum_kg_m2_s"] = old_am
         if other:
             raise ValueError(f"{path}: made with {other}, not {problem}; rerun with --fresh "
                              f"to start the sweep again")
