@@ -187,7 +187,7 @@ def energy_budget(sim, controls, histories: dict, quadrature: str = "rk4") -> En
     def powers(t_s, y, work, dy, out):
         return _powers(t_s, y, packed, controls, work, cc_damping, dy, out)
 
-    h, stage_p = stage_values(sim, controls, histories, powers, N_POWER)
+    h, stage_p = stage_values(sim, histories, powers, N_POWER)
     works = integrate(h, stage_p, quadrature)
 
     r = np.zeros(max(len(eom.PRESCRIBED), 1))
@@ -217,7 +217,7 @@ def energy_budget(sim, controls, histories: dict, quadrature: str = "rk4") -> En
         quadrature=quadrature)
 
 
-def stage_values(sim, controls, histories: dict, evaluate, n_out: int):
+def stage_values(sim, histories: dict, evaluate, n_out: int):
     """`evaluate(t, y, work, dy, out)` (fills `out`, n_out values, and `dy` with rhs's
     derivative) at the four RK4 stage points of every stored step, with the contact anchors
     in force during it; checks that the replay gives back the recorded auxiliaries and the

@@ -31,6 +31,7 @@ from highjump.studies.run import (
     RESULTS,
     best_fields,
     problem_tag,
+    read_summary,
     run_record,
     study_dir,
     study_solution,
@@ -41,14 +42,6 @@ from highjump.studies.run import (
 # probability exp(-1 / 2) = 0.6 (the study's main runs start at 20 mm).
 FINISH_T0_M = 0.002
 KINDS = (1, 2, 3, 4)
-
-
-def _read_summary(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError) as err:
-        raise ValueError(f"{path}: not a readable study summary ({err!r}); run "
-                         f"`highjump optimise` first") from err
 
 
 def _match_path(value: str, beside: Path) -> Path:
@@ -84,7 +77,7 @@ def other_solutions(kind: int, summary: dict, results=RESULTS) -> dict[int, np.n
         path = study_dir(j, results) / "summary.json"
         if j == kind or not path.exists():
             continue
-        other = _read_summary(path)
+        other = read_summary(path)
         if _same_problem(summary, other.get("match_summary", ""), other.get("force_limit_bw"),
                          path, own):
             out[j] = study_solution(other, str(path))
@@ -99,7 +92,7 @@ def file_solutions(kind: int, summary: dict, files, results=RESULTS) -> dict[str
     own = study_dir(kind, results) / "summary.json"
     out, given_by = {}, {}
     for file in map(Path, files):
-        other = _read_summary(file)
+        other = read_summary(file)
         repeats = "strategies" in other  # bench.repeats
         found_kind = other.get("kind") if repeats else other.get("optimisation")
         if found_kind != kind:
@@ -142,7 +135,7 @@ def restart_study(kind: int, results=RESULTS, budget: str = "quick", seed: int =
     files (keys named by file_solutions)."""
     out = study_dir(kind, results)
     path = out / "summary.json"
-    summary = _read_summary(path)
+    summary = read_summary(path)
     own = study_solution(summary, str(path))
     match = str(_match_path(summary["match_summary"], path))
     model = MatchedModel(match, force_limit_bw=summary.get("force_limit_bw"))

@@ -29,7 +29,7 @@ from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
 from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
 from highjump.studies.objectives import MatchedModel, study_evaluator
 from highjump.studies.restart import KINDS
-from highjump.studies.run import RESULTS, T0_M, study_dir, study_solution
+from highjump.studies.run import RESULTS, T0_M, read_summary, study_dir, study_solution
 
 # The paper's Opt 1 and Opt 2 (Table 2): (angular momentum kg m^2/s, peak height m).
 PAPER_POINTS = {"Opt 1": (55.0, 2.37), "Opt 2": (23.4, 2.21)}
@@ -37,14 +37,14 @@ PAPER_RECORDED_AM = 23.4
 DEFAULT_FACTORS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.4)  # x the recording's angular momentum
 
 
-def _studies(results: Path) -> tuple[dict, dict]:
-    """(first study summary, {kind: solution}) of the studies in `results`; the first
-    summary also gets "_points": {"Opt k": (angular momentum, peak height)} of them all."""
+def _studies(results: Path) -> tuple[float | None, dict, dict]:
+    """(their force limit, {"Opt k": (angular momentum, peak height)}, {kind: solution}) of
+    the studies in `results`; refused when their force limits differ."""
     summaries = {}
     for k in KINDS:
         path = study_dir(k, results) / "summary.json"
         if path.exists():
-            summaries[k] = (json.loads(path.read_text()), path)
+            summaries[k] = (read_summary(path), path)
     if not summaries:
         raise ValueError(f"{results}: no study summary under studies/opt1-4; run "
                          f"`highjump optimise` first")
@@ -52,10 +52,10 @@ def _studies(results: Path) -> tuple[dict, dict]:
     if len(set(limits.values())) > 1:
         raise ValueError(f"{results}: the studies were run with different force limits "
                          f"{limits}; rerun them with one")
-    first = next(iter(summaries.values()))[0]
-    first["_points"] = {f"Opt {k}": (s.get("angular_momentum_kg_m2_s"), s.get("peak_height_m"))
-                        for k, (s, _) in summaries.items()}
-    return first, {k: study_solution(s, str(p)) for k, (s, p) in summaries.items()}
+    points = {f"Opt {k}": (s.get("angular_momentum_kg_m2_s"), s.get("peak_height_m"))
+              for k, (s, _) in summaries.items()}
+    solutions = {k: study_solution(s, str(p)) for k, (s, p) in summaries.items()}
+    return next(iter(limits.values())), points, solutions
 
 
 def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick",
@@ -68,13 +68,13 @@ def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick
     results = Path(results)
     if not any(abs(f - 1.0) < 1e-12 for f in factors):  # the curve's reference
         factors = (1.0, *factors)
-    first, solutions = _studies(results)
+    force_limit, study_points, solutions = _studies(results)
     out = results / "studies" / "rotation_cost"
     out.mkdir(parents=True, exist_ok=True)
     path = out / "rotation_cost.json"
     match_path = results / "match" / "summary.json"
     recorded = MatchedModel(match_path).recorded_angular_momentum
-    problem = {"match_summary": str(match_path), "force_limit_bw": first.get("force_limit_bw"),
+    problem = {"match_summary": str(match_path), "force_limit_bw": force_limit,
                "budget": budget, "t0_m": t0_m}
     done = {"points": []}
     if path.exists() and not fresh:
@@ -89,7 +89,7 @@ def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick
             raise ValueError(f"{path}: made with {other}, not {problem}; rerun with --fresh "
                              f"to start the sweep again")
     doc = {**problem, "recorded_angular_momentum_kg_m2_s": recorded,
-           "paper_points": PAPER_POINTS, "study_points": first["_points"],
+           "paper_points": PAPER_POINTS, "study_points": study_points,
            "points": done["points"],
            "source": "highjump.studies.rotation_cost: Opt 2's band centred on each target, "
                      "annealed from the best known solution on it"}
@@ -116,9 +116,9 @@ def rotation_cost(results=RESULTS, factors=DEFAULT_FACTORS, budget: str = "quick
                                 tag=f"rotation-cost:{target:.3f}")
         finally:
             evaluator.close()
-        o = model.outcome(res.x, 2)
         sim = model.simulator
-        run = sim.run(res.x)
+        run = sim.run(res.x)  # with histories: the score and the rotation sources
+        o = model.score(run, 2)
         src = rotation_sources(sim, res.x, run.histories)
         doc["points"].append({
             "target_kg_m2_s": target, "target_factor": float(factor), "start": best,

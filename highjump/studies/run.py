@@ -51,6 +51,15 @@ def evaluate_point(model: MatchedModel, kind: int, x: np.ndarray) -> dict:
     return out
 
 
+def read_summary(path: Path) -> dict:
+    """A summary file (a study's, or bench.repeats'), or an error naming it."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: not a readable study summary ({err!r}); run "
+                         f"`highjump optimise` first") from err
+
+
 def study_solution(summary: dict, where="the study summary") -> np.ndarray:
     """A study summary's solution: its 55 activation parameters in the generators' order."""
     try:
