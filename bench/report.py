@@ -40,6 +40,15 @@ def markdown(fig: dict) -> str:
                   f"{_f(t['opt4_robust_points_per_s_1_thread'])} / "
                   f"{_f(t['opt4_robust_points_per_s'])} (efficiency "
                   f"{t['opt4_robust_points_parallel_efficiency']:.0%})")]
+        for kind in (1, 4):
+            a = f"opt{kind}_annealing"
+            if f"{a}_evaluations_per_s" in t:
+                rows.append((f"Opt {kind} annealing inside a study, evaluations per second, "
+                             f"2 threads: without / with reuse of stored starts",
+                             f"{_f(t[f'{a}_evaluations_per_s_no_reuse'])} / "
+                             f"{_f(t[f'{a}_evaluations_per_s'])} (x"
+                             f"{t[f'{a}_reuse_speedup']:.2f} paired; "
+                             f"{t[f'{a}_reused_share_of_steps']:.0%} of steps reused)"))
     s = fig.get("startup")
     if s:
         rows += [("make derive (full / rigid)",

@@ -34,6 +34,7 @@ def main(argv=None) -> None:
             sim = MatchedModel(args.match, step_s=step).simulator
         else:
             sim = load_simulator(step_s=step)
+        sim.cache = None  # time whole runs, not a stored one
         result = sim.run(controls, keep_histories=False)
         start = time.perf_counter()
         sim.run(controls, keep_histories=False)

@@ -21,10 +21,12 @@ class Subject:
     match_summary: Path
     controls: np.ndarray
 
-    def matched(self, step_s: float | None = None):
+    def matched(self, step_s: float | None = None, reuse: bool = False):
+        """The matched model; without `reuse` (the rates of whole takeoffs: a repeated batch
+        would otherwise be a stored run)."""
         from highjump.studies.objectives import MatchedModel
 
-        return MatchedModel(self.match_summary, step_s=step_s)
+        return MatchedModel(self.match_summary, step_s=step_s, reuse=reuse)
 
     def simulator(self, step_s: float | None = None):
         return self.matched(step_s).simulator

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bench import annealing
 from bench.timing import median_time
 from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
 from highjump.runtime.batch import BatchSimulator
@@ -38,7 +39,7 @@ def serial_rate(sim, X, repeats) -> float:
 
 
 def batch_rate(sim, X, threads, repeats) -> float:
-    batch = BatchSimulator(sim, threads=threads)
+    batch = BatchSimulator(sim, threads=threads, reuse=False)
     batch.run_many(X[:2])
     return len(X) / median_time(lambda: batch.run_many(X), repeats)
 
@@ -59,6 +60,7 @@ def measure(subject, repeats: int) -> dict:
         for n in BATCH_SIZES]
     fig["by_step"] = by_step(subject, X[:8], repeats)
     fig.update(objective_rates(subject, repeats))
+    fig.update(annealing.measure(subject, repeats))
     return fig
 
 

@@ -69,8 +69,9 @@ class MatchObjective:
     simulated by the paper's model plus `effects` (none by default)."""
 
     def __init__(self, recording_path, athlete_path=None, step_s: float = DEFAULT_STEP_S,
-                 effects: EffectSet | None = None, force_plate=None):
+                 effects: EffectSet | None = None, force_plate=None, reuse: bool = True):
         self.recording_path = str(recording_path)
+        self.reuse = reuse  # runs start from recent runs' stored starts (exact)
         self.force_plate = None if force_plate is None else str(force_plate)
         self._plate = None
         self.athlete_path = None if athlete_path is None else str(athlete_path)
@@ -93,6 +94,8 @@ class MatchObjective:
             td["source"] = f"flight frames up to touchdown of {self.recording_path}"
             sim = Scenario(athlete, td, processed.prescribed_motion(), effects=self.effects,
                            step_s=self.step_s).simulator()
+            if not self.reuse:
+                sim.cache = None
             self._built = (sim, processed, target_from(processed))
             if self.force_plate is not None:
                 from highjump.checks.audit import body_weight_n

@@ -16,10 +16,12 @@ from numba import njit
 
 from highjump.generated import full as eom
 from highjump.physics import forces, prescribed
+from highjump.physics.activation import activation_levels
 from highjump.runtime.dynamics import N_AUX, N_STATE, NQ, Workspace, rhs
 from highjump.runtime.integrator import Stages, rk4_step
 from highjump.runtime.model import ModelArrays
-from highjump.runtime.touchdown import feasible_controls, initial_state
+from highjump.runtime.prefix_cache import StoredRun, TrajectoryCache, model_signature
+from highjump.runtime.touchdown import INITIAL_LEVELS, feasible_controls, initial_state
 
 DEFAULT_STEP_S = 0.0004
 # steps a Simulator accepts: below, the histories need GBs; above, the contact is not resolved
@@ -41,8 +43,23 @@ STATUS = {
 
 
 @njit(cache=True)
-def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux):
-    """Step until takeoff; returns (status, step index of takeoff or of the failure).
+def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux, hist_anchor,
+               n0):
+    """`_step_until_takeoff`, and the anchors at its last state into hist_anchor."""
+    status, n = _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
+                                    hist_aux, hist_anchor, n0)
+    hist_anchor[n, 0] = model.anchors[0]
+    hist_anchor[n, 1] = model.anchors[1]
+    return status, n
+
+
+@njit(cache=True)
+def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux,
+                        hist_anchor, n0):
+    """Step from step `n0` (y and the model's anchors as they were there) until takeoff;
+    returns (status, step index of takeoff or of the failure). Each step's start state and
+    contact anchors go to hist_y and hist_anchor, its auxiliaries to hist_aux, so a later run
+    can start from any stored step (highjump.runtime.prefix_cache).
 
     Takeoff is the end of the first step after which neither foot point is in the ground
     (both at or above it) and neither is moving down: the foot has left the ground and is
@@ -61,9 +78,11 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
     f = np.empty(4)
     free_foot = np.empty(2)
     max_steps = hist_y.shape[0] - 1
-    for n in range(max_steps):
+    for n in range(n0, max_steps):
         t = n * dt
         hist_y[n] = y
+        hist_anchor[n, 0] = anchors[0]
+        hist_anchor[n, 1] = anchors[1]
         if not rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n]):
             hist_y[n + 1] = y
             return NOT_POSITIVE_DEFINITE, n + 1
@@ -171,12 +190,32 @@ def takeoff_result(t_end, row, g, histories=None, peaks=(math.nan, math.nan)) ->
         histories=histories or {})
 
 
+def _remember(memo: dict, key: bytes, compute, size: int = 16):
+    if key not in memo:
+        memo[key] = compute()
+        while len(memo) > size:
+            del memo[next(iter(memo))]
+    return memo[key]
+
+
+def copy_start(stored: StoredRun, n0: int, hist_y, hist_aux, hist_anchor) -> None:
+    """A stored run's first n0 steps into a run's histories (all of it when n0 = stored.n)."""
+    hist_y[:n0 + 1] = stored.hist_y[:n0 + 1]
+    hist_anchor[:n0 + 1] = stored.hist_anchor[:n0 + 1]
+    k = n0 + 1 if n0 == stored.n else n0
+    hist_aux[:k] = stored.hist_aux[:k]
+
+
 class Simulator:
-    """Simulate takeoffs of one athlete from one set of touchdown conditions."""
+    """Simulate takeoffs of one athlete from one set of touchdown conditions.
+
+    `reuse` (default): a run starts from the stored start of a recent run it shares
+    (highjump.runtime.prefix_cache); the results are the same to the last bit either way.
+    """
 
     def __init__(self, model: ModelArrays, touchdown: dict, step_s: float = DEFAULT_STEP_S,
                  max_time_s: float = DEFAULT_MAX_TIME_S,
-                 max_depth_m: float = DEFAULT_MAX_DEPTH_M, athlete=None):
+                 max_depth_m: float = DEFAULT_MAX_DEPTH_M, athlete=None, reuse: bool = True):
         lo, hi = STEP_RANGE_S
         if not (isinstance(step_s, int | float) and lo <= step_s <= hi):
             raise ValueError(f"integration step {step_s!r} s is outside {lo:g} to {hi:g} s "
@@ -189,8 +228,13 @@ class Simulator:
         n_steps = int(math.ceil(max_time_s / step_s))
         self.hist_y = np.zeros((n_steps + 1, N_STATE))
         self.hist_aux = np.zeros((n_steps + 1, N_AUX))
+        self.hist_anchor = np.zeros((n_steps + 1, 2))
         self.work = Workspace()
         self.stages = Stages(N_STATE)
+        # the start of the last runs, reused where new controls leave it unchanged (exact)
+        self.cache = TrajectoryCache() if reuse else None
+        self._levels: dict = {}  # feasible initial levels and touchdown states, remembered
+        self._states: dict = {}
 
     def feasible_controls(self, controls: np.ndarray) -> np.ndarray:
         """The controls a run uses: initial levels an airborne leg can have (touchdown)."""
@@ -199,20 +243,37 @@ class Simulator:
     def initial_state(self, controls: np.ndarray) -> np.ndarray:
         return initial_state(self.model, self.touchdown, controls)
 
+    def start(self, controls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(feasible controls, initial state). The first depends on the initial levels and
+        the activations at t = 0 only (they differ where a ramp starts before touchdown, as
+        in Opt 4's -5 ms perturbations), the second on the feasible controls' activations at
+        t = 0: the last few of each are remembered (an annealer changes them in one trial of
+        five)."""
+        controls = np.array(controls, dtype=np.float64, copy=True)
+        model = self.model.gen.tobytes() + self.model.p.tobytes()
+        act0 = np.empty(10)
+        activation_levels(0.0, controls, act0)
+        key = controls[INITIAL_LEVELS].tobytes() + act0.tobytes() + model
+        levels = _remember(self._levels, key, lambda: self.feasible_controls(controls)[
+            INITIAL_LEVELS])
+        controls[INITIAL_LEVELS] = levels
+        activation_levels(0.0, controls, act0)
+        y0 = _remember(self._states, act0.tobytes() + model,
+                       lambda: self.initial_state(controls))
+        return controls, y0.copy()
+
     def run(self, controls: np.ndarray, keep_histories: bool = True) -> TakeoffResult:
-        controls = self.feasible_controls(controls)
+        controls, y0 = self.start(controls)
         model = self.model
-        model.anchors[:] = np.nan
-        y = self.initial_state(controls)
-        # the heel touches down at t = 0
-        model.anchors[1] = self._heel_x(y)
+        self.hist_y[0] = y0
+        self.hist_anchor[0] = (np.nan, self._heel_x(y0))  # the heel touches down at t = 0
         work = self.work.arrays()
         packed = model.packed()
-        status, n = _integrate(y, packed, controls, self.step_s, self.max_depth_m,
-                               work, self.stages.arrays(), self.hist_y, self.hist_aux)
+        status, n = self._steps(controls, y0, packed, work)
         y = self.hist_y[n].copy()
         t_end = n * self.step_s
         if status != TAKEOFF:
+            self.hist_aux[n] = np.nan  # no right-hand side at the failed state
             return TakeoffResult(ok=False, status=STATUS[status], contact_time_s=t_end,
                                  histories=self._histories(n) if keep_histories else {})
         row = np.empty(N_TAKEOFF_OUTPUTS)
@@ -222,6 +283,31 @@ class Simulator:
         contact_peaks(self.hist_aux, n, peaks)
         return takeoff_result(t_end, row, model.gravity,
                               self._histories(n) if keep_histories else {}, peaks)
+
+    def _steps(self, controls, y0, packed, work):
+        """Integrate from touchdown, or from the longest start a stored run shares."""
+        sig = None
+        n0, status = 0, None
+        if self.cache is not None:
+            sig = model_signature(packed, self.step_s, self.max_depth_m)
+            stored, n0 = self.cache.best_start(controls, y0, sig, self.step_s)
+            if stored is not None:
+                copy_start(stored, n0, self.hist_y, self.hist_aux, self.hist_anchor)
+                if n0 == stored.n:
+                    status = stored.status
+        self.model.anchors[:] = self.hist_anchor[n0]
+        if status is None:
+            status, n = _integrate(self.hist_y[n0].copy(), packed, controls, self.step_s,
+                                   self.max_depth_m, work, self.stages.arrays(), self.hist_y,
+                                   self.hist_aux, self.hist_anchor, n0)
+        else:
+            n = n0
+        if self.cache is not None:
+            self.cache.count_reused(n0)
+            self.cache.add(StoredRun(controls.copy(), y0.copy(), sig, status, n,
+                                     self.hist_y[:n + 1].copy(), self.hist_aux[:n + 1].copy(),
+                                     self.hist_anchor[:n + 1].copy()))
+        return status, n
 
     def _heel_x(self, y):
         kin = np.zeros(8)

@@ -103,7 +103,7 @@ def configuration(td: dict) -> tuple[np.ndarray, np.ndarray]:
 
 _JOINT_IDX = [eom.COORDINATES.index(f"theta_{j}") for j in JOINT_NAMES]
 _BOUNDED = np.array([JOINT_NAMES.index(j) for j in BOUNDED_JOINTS], dtype=np.int64)
-_LEVEL_INDEX = np.array([parameter_index(g, "initial_level") for g in range(10)],
+INITIAL_LEVELS = np.array([parameter_index(g, "initial_level") for g in range(10)],
                         dtype=np.int64)
 
 
@@ -117,7 +117,7 @@ def feasible_controls(model, td: dict, controls: np.ndarray) -> np.ndarray:
     activation_levels(0.0, out, act)
     limit_initial_levels(out, act, q[_JOINT_IDX].copy(), u[_JOINT_IDX].copy(), model.gen,
                          model.cc_damping, _BOUNDED, model.touchdown_torque_bounds,
-                         _LEVEL_INDEX)
+                         INITIAL_LEVELS)
     return out
 
 

@@ -107,11 +107,13 @@ class MatchedModel:
     """The matched simulator, built lazily (also inside each pool worker)."""
 
     def __init__(self, match_summary_path, step_s: float | None = None, effects=None,
-                 force_limit_bw: float | None = None, am_target_kg_m2_s: float | None = None):
+                 force_limit_bw: float | None = None, am_target_kg_m2_s: float | None = None,
+                 reuse: bool = True):
         if force_limit_bw is not None and not force_limit_bw > 0:
             raise ValueError(f"force limit {force_limit_bw!r} body weights: expected a "
                              "positive number (or none)")
         self.force_limit_bw = force_limit_bw
+        self.reuse = reuse  # start runs from recent runs' stored starts (exact; for benchmarks)
         self.am_target_kg_m2_s = am_target_kg_m2_s  # None: the recording's (the paper's)
         self._body_weight_n = None
         path = Path(match_summary_path)
@@ -143,6 +145,8 @@ class MatchedModel:
         sim = self._match.build()[0]
         if not self._ready:
             sim.model.set_contact_factors(self.factors)
+            if not self.reuse:
+                sim.cache = None
             self._ready = True
         return sim
 
@@ -167,7 +171,7 @@ class MatchedModel:
     def outcomes(self, X, kind: int, threads: int | None = None) -> list[Outcome]:
         """The outcomes of the rows of X, simulated side by side on Numba threads."""
         if self._batch is None:
-            self._batch = BatchSimulator(self.simulator)
+            self._batch = BatchSimulator(self.simulator, reuse=self.reuse)
         self._batch.threads = threads
         return [self.score(r, kind) for r in self._batch.run_many(X)]
 

@@ -1,0 +1,156 @@
+"""Reuse the start of a takeoff that a change of the controls cannot have touched.
+
+The annealer changes one activation parameter at a time, and a change of, say, a fall start
+at 120 ms leaves every integration step before 120 ms exactly as it was: the right-hand side
+sees the controls only through the ten activations at the RK4 stage times. The cache keeps
+the last few takeoffs' histories (state, auxiliaries and contact anchors at every step); a
+new run starts at the first step whose stage times see a different activation in any
+generator, from the stored run that shares the longest start. Nothing is approximated: the
+stored steps are the ones a full run computes, bit for bit, so no result depends on whether
+the cache is on (tests/test_prefix_cache.py). A run whose controls change nothing before the
+stored run's takeoff (a fall after takeoff) is that run.
+
+A stored run is used only for the same initial state and the same model arrays (contact,
+generators, segment parameters, prescribed motion, effects, step, depth bound): a match's
+stiffness factors, which change the contact, start from touchdown.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from highjump.physics.activation import activation_levels
+
+DEFAULT_CAPACITY = 8  # Opt 4: a point's four perturbed runs and a candidate's four
+
+
+@njit(cache=True)
+def _differs(t, a, b, ea, eb):
+    activation_levels(t, a, ea)
+    activation_levels(t, b, eb)
+    for g in range(ea.shape[0]):
+        if ea[g] != eb[g]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def earliest_change_s(a, b):
+    """A time before which the activation profiles (highjump.physics.activation) of controls
+    `a` and `b` are equal: each ramp is exactly 0 before its start, so a generator keeps its
+    initial level until its first ramp starts. A lower bound only: first_changed_step
+    finds the step exactly from there."""
+    t = np.inf
+    for j in range(5):
+        k = 11 * j  # agonist: initial, upper, onset, rise, fall start, fall time
+        if a[k] != b[k]:
+            return 0.0
+        if a[k + 1] != b[k + 1] or a[k + 2] != b[k + 2] or a[k + 3] != b[k + 3]:
+            t = min(t, a[k + 2], b[k + 2])
+        if a[k + 4] != b[k + 4] or a[k + 5] != b[k + 5]:
+            t = min(t, a[k + 4], b[k + 4])
+        k += 6  # antagonist: initial, fall start, fall time, onset, rise
+        if a[k] != b[k]:
+            return 0.0
+        if a[k + 1] != b[k + 1] or a[k + 2] != b[k + 2]:
+            t = min(t, a[k + 1], b[k + 1])
+        if a[k + 3] != b[k + 3] or a[k + 4] != b[k + 4]:
+            t = min(t, a[k + 3], b[k + 3])
+    return t
+
+
+@njit(cache=True)
+def first_changed_step(a, b, dt, n_limit):
+    """The first step n < n_limit whose RK4 stage times (the floats rk4_step forms from
+    t = n dt) give controls `a` and `b` different activations; n_limit if none does."""
+    ea = np.empty(10)
+    eb = np.empty(10)
+    bound = earliest_change_s(a, b)
+    if not bound > 0.0:
+        return 0
+    start = n_limit if bound / dt > n_limit else max(0, int(bound / dt) - 2)
+    for n in range(start, n_limit):
+        t = n * dt
+        if (_differs(t, a, b, ea, eb) or _differs(t + 0.5 * dt, a, b, ea, eb)
+                or _differs(t + dt, a, b, ea, eb)):
+            return n
+    return n_limit
+
+
+@dataclass(eq=False)  # compared by identity (the list's remove)
+class StoredRun:
+    """One finished run: its controls, start, outcome and per-step histories (rows 0..n)."""
+
+    controls: np.ndarray
+    y0: np.ndarray
+    signature: np.ndarray
+    status: int
+    n: int
+    hist_y: np.ndarray
+    hist_aux: np.ndarray
+    hist_anchor: np.ndarray
+
+
+def model_signature(packed, dt: float, max_depth: float) -> np.ndarray:
+    """Everything besides the controls and the initial state that a run depends on."""
+    parts = [packed.p, packed.gen.ravel(), packed.cc_damping, packed.contact,
+             packed.wobble.ravel(), packed.pp_breaks.ravel(), packed.pp_coefs.ravel(),
+             np.asarray(packed.pp_n, dtype=np.float64).ravel(), packed.effect_switches.ravel(),
+             packed.effect_params.ravel(), np.array([dt, max_depth])]
+    return np.concatenate(parts)
+
+
+class TrajectoryCache:
+    """The last `capacity` runs of one simulator, most recently used first."""
+
+    def __init__(self, capacity: int = DEFAULT_CAPACITY):
+        if capacity < 1:
+            raise ValueError(f"cache capacity {capacity!r}: expected at least 1 run")
+        self.capacity = capacity
+        self.runs: list[StoredRun] = []
+        self.steps_reused = 0  # steps taken from stored runs instead of integrated
+        self.steps_total = 0
+
+    def clear(self) -> None:
+        self.runs.clear()
+
+    def best_start(self, controls, y0, signature, dt) -> tuple[StoredRun | None, int]:
+        """(stored run, step to start from): the stored run sharing the longest start with
+        `controls` (among those with the fewest differing parameters), or (None, 0)."""
+        same = [r for r in self.runs if np.array_equal(r.y0, y0)
+                and r.signature.shape == signature.shape
+                and np.array_equal(r.signature, signature)]
+        if not same:
+            return None, 0
+        changed = [int(np.count_nonzero(r.controls != controls)) for r in same]
+        fewest = min(changed)
+        best, best_n = None, 0
+        for run, k in zip(same, changed, strict=True):
+            if k != fewest:
+                continue
+            n = first_changed_step(run.controls, controls, dt, run.n)
+            if n > best_n or best is None:
+                best, best_n = run, n
+            if n == run.n:
+                break  # identical to the stored run
+        if best_n == 0:
+            return None, 0
+        self.runs.remove(best)
+        self.runs.insert(0, best)  # still the point the search moves from
+        return best, best_n
+
+    def add(self, run: StoredRun) -> None:
+        self.steps_total += run.n
+        self.runs.insert(0, run)
+        del self.runs[self.capacity:]
+
+    def count_reused(self, steps: int) -> None:
+        self.steps_reused += steps
+
+    @property
+    def reused_share(self) -> float:
+        """Share of all steps of the cached runs that were taken from stored runs."""
+        return self.steps_reused / self.steps_total if self.steps_total else 0.0

@@ -1,0 +1,220 @@
+"""Runs that start from a stored run's start (highjump.runtime.prefix_cache) equal full runs
+to the last bit, and do reuse what they may."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numba import njit
+
+from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
+from highjump.physics.activation import (
+    ACTIVATION_PARAMETER_NAMES,
+    LOWER_BOUNDS,
+    UPPER_BOUNDS,
+    parameter_index,
+)
+from highjump.runtime.batch import BatchSimulator
+from highjump.runtime.prefix_cache import (
+    StoredRun,
+    TrajectoryCache,
+    _differs,
+    first_changed_step,
+)
+from highjump.runtime.simulation import Simulator
+from highjump.studies.objectives import MatchedModel, perturbed, study_evaluator
+
+QUICK = Path(__file__).resolve().parents[1] / "docs" / "results" / "quick"
+
+
+def _x(name):
+    params = json.loads((QUICK / f"{name}_summary.json").read_text())["parameters"]
+    return np.array([params[n] for n in ACTIVATION_PARAMETER_NAMES])
+
+
+@pytest.fixture(scope="module")
+def model():
+    return MatchedModel(QUICK / "match_summary.json")
+
+
+@pytest.fixture(scope="module")
+def plain(model):
+    sim = model.simulator
+    return Simulator(sim.model, sim.touchdown, step_s=sim.step_s, athlete=sim.athlete,
+                     reuse=False)
+
+
+def _same(a, b):
+    sa, sb = a.summary(), b.summary()
+    assert sa.keys() == sb.keys()
+    for k in sa:
+        assert sa[k] == sb[k] or (sa[k] != sa[k] and sb[k] != sb[k]), k
+    assert a.histories.keys() == b.histories.keys()
+    for k in a.histories:
+        assert np.array_equal(a.histories[k], b.histories[k], equal_nan=True), k
+
+
+def _moved(x, name, by):
+    y = x.copy()
+    i = parameter_index(name)
+    y[i] = np.clip(y[i] + by, LOWER_BOUNDS[i], UPPER_BOUNDS[i])
+    return y
+
+
+@njit
+def _scan_from_touchdown(a, b, dt, n_limit):
+    ea, eb = np.empty(10), np.empty(10)
+    for n in range(n_limit):
+        t = n * dt
+        if (_differs(t, a, b, ea, eb) or _differs(t + 0.5 * dt, a, b, ea, eb)
+                or _differs(t + dt, a, b, ea, eb)):
+            return n
+    return n_limit
+
+
+def test_the_bound_never_skips_a_changed_step():
+    """first_changed_step starts its scan at an analytic bound; it must find the step a scan
+    from touchdown finds, for every kind of parameter."""
+    x = _x("opt1")
+    rng = np.random.default_rng(3)
+    for _ in range(3000):
+        i = rng.integers(55)
+        y = x.copy()
+        y[i] = np.clip(y[i] + rng.normal(0, 0.05) * (UPPER_BOUNDS[i] - LOWER_BOUNDS[i]),
+                       LOWER_BOUNDS[i], UPPER_BOUNDS[i])
+        assert first_changed_step(x, y, 4e-4, 500) == _scan_from_touchdown(x, y, 4e-4, 500)
+
+
+def test_each_kind_of_change_gives_the_full_run_bit_for_bit(model, plain):
+    sim = Simulator(plain.model, plain.touchdown, step_s=plain.step_s, athlete=plain.athlete)
+    x = _x("match")
+    _same(sim.run(x), plain.run(x))
+    changes = [("hip_extensor.fall_start_s", 0.01), ("knee_flexor.onset_s", -0.01),
+               ("knee_extensor.rise_time_s", 0.005), ("ankle_flexor.initial_level", 0.05),
+               ("hip_flexor.fall_time_s", 0.01), ("shoulder_flexor.upper_level", -0.1),
+               ("knee_extensor.onset_s", 0.003)]
+    for name, by in changes:
+        y = _moved(x, name, by)
+        before = sim.cache.steps_reused
+        result = sim.run(y)
+        _same(result, plain.run(y))
+        reused = sim.cache.steps_reused - before
+        if name.endswith("initial_level"):
+            assert reused == 0  # the activations differ from touchdown on
+        elif name.endswith(("fall_start_s", "onset_s")):  # unchanged before the earlier time
+            earliest = min(x[parameter_index(name)], y[parameter_index(name)],
+                           result.contact_time_s)
+            assert reused * sim.step_s >= earliest - 3 * sim.step_s
+        x = y
+    assert sim.cache.reused_share > 0.2
+
+
+def test_a_change_after_takeoff_is_the_stored_run(plain):
+    sim = Simulator(plain.model, plain.touchdown, step_s=plain.step_s, athlete=plain.athlete)
+    x = _x("match")
+    first = sim.run(x)
+    late = x.copy()
+    for g in ("hip_flexor", "knee_flexor", "ankle_flexor", "shoulder_flexor"):
+        late[parameter_index(f"{g}.onset_s")] = 0.29  # all after the 0.18 s contact
+    base = sim.run(late)
+    again = _moved(late, "knee_flexor.rise_time_s", 0.02)
+    before = sim.cache.steps_reused
+    result = sim.run(again)
+    assert sim.cache.steps_reused - before == round(result.contact_time_s / sim.step_s)
+    _same(result, base)
+    _same(result, plain.run(again))
+    assert first.ok and base.ok
+
+
+def test_other_contact_stiffness_starts_from_touchdown(plain):
+    sim = Simulator(plain.model, plain.touchdown, step_s=plain.step_s, athlete=plain.athlete)
+    x = _x("match")
+    base = plain.model.contact_base.copy()
+    try:
+        sim.run(x)
+        plain.model.set_contact_factors([1.1, 1.0, 0.9])
+        y = _moved(x, "hip_extensor.fall_start_s", 0.01)
+        before = sim.cache.steps_reused
+        _same(sim.run(y), plain.run(y))
+        assert sim.cache.steps_reused == before
+    finally:
+        plain.model.contact[:] = base
+
+
+def test_batches_with_reuse_equal_batches_without(model, plain):
+    reuse = BatchSimulator(plain, threads=2)
+    fresh = BatchSimulator(plain, threads=2, reuse=False)
+    x = _x("opt3")
+    rng = np.random.default_rng(0)
+    for _ in range(4):  # Opt 4's batches: a point's four perturbations and a neighbour's
+        y = _moved(x, ACTIVATION_PARAMETER_NAMES[rng.integers(55)], 0.01)
+        X = np.array(perturbed(x) + perturbed(y))
+        for a, b in zip(reuse.run_many(X), fresh.run_many(X), strict=True):
+            _same(a, b)
+        x = y
+    assert reuse.cache.reused_share > 0.2
+
+
+def test_an_annealing_run_is_the_same_with_and_without_reuse(model):
+    x0 = _x("opt1")
+    results = []
+    for reuse in (True, False):
+        m = MatchedModel(QUICK / "match_summary.json")
+        m._batch = BatchSimulator(m.simulator, reuse=reuse)
+        annealer = optimiser_named("anneal")
+        opt = annealer.cls.for_budget(x0, LOWER_BOUNDS, UPPER_BOUNDS, BUDGETS["quick"], seed=4,
+                                      objective_scale=0.002, maxevl=300)
+        results.append(run_optimiser(opt, study_evaluator(m, 1, 2), progress=False))
+    assert np.array_equal(results[0].x, results[1].x)
+    assert results[0].f == results[1].f
+
+
+def _stored(controls, n=10):
+    rows = n + 1
+    return StoredRun(np.asarray(controls, dtype=float), np.zeros(3), np.zeros(2), 0, n,
+                     np.zeros((rows, 3)), np.zeros((rows, 2)), np.zeros((rows, 2)))
+
+
+def test_the_cache_keeps_its_capacity_most_recent_first():
+    with pytest.raises(ValueError, match="capacity"):
+        TrajectoryCache(capacity=0)
+    cache = TrajectoryCache(capacity=2)
+    x = _x("match")
+    late = _moved(x, "hip_extensor.fall_start_s", 0.01)
+    runs = [_stored(x), _stored(late), _stored(_moved(x, "knee_extensor.initial_level", 0.1))]
+    for r in runs:
+        cache.add(r)
+    assert cache.runs == [runs[2], runs[1]]  # the oldest is gone
+    # a change from `late` at a time after the stored 10 steps: that run, whole
+    stored, n0 = cache.best_start(_moved(late, "hip_flexor.fall_time_s", 0.01), np.zeros(3),
+                                  np.zeros(2), 4e-4)
+    assert stored is runs[1] and n0 == 10
+    assert cache.runs[0] is runs[1]  # used: most recent again
+    # another initial state or model: nothing to start from
+    assert cache.best_start(late, np.ones(3), np.zeros(2), 4e-4) == (None, 0)
+    assert cache.best_start(late, np.zeros(3), np.ones(2), 4e-4) == (None, 0)
+    assert cache.steps_total == 30 and cache.reused_share == 0.0
+
+
+def test_remembered_starts_follow_ramps_that_begin_before_touchdown(plain):
+    """Opt 4's -5 ms perturbations move fall starts before touchdown: same initial levels,
+    other activations at t = 0, so another feasible start (a memo keyed on the levels alone
+    gave the distributed sweep other heights than the serial one)."""
+    sim = Simulator(plain.model, plain.touchdown, step_s=plain.step_s, athlete=plain.athlete)
+    x = _x("match")
+    early = x.copy()
+    for g in ("knee_flexor", "ankle_flexor"):
+        early[parameter_index(f"{g}.fall_start_s")] = -0.004
+        early[parameter_index(f"{g}.initial_level")] = max(x[parameter_index(
+            f"{g}.initial_level")], 0.3)  # a level the fall can lower at t = 0
+    x = x.copy()
+    x[[parameter_index(f"{g}.initial_level") for g in ("knee_flexor", "ankle_flexor")]] = \
+        early[[parameter_index(f"{g}.initial_level") for g in ("knee_flexor", "ankle_flexor")]]
+    for controls in (x, early, x, early):
+        feasible, y0 = sim.start(controls)
+        expected = sim.feasible_controls(controls)
+        assert np.array_equal(feasible, expected)
+        assert np.array_equal(y0, sim.initial_state(expected))
+        _same(sim.run(controls), plain.run(controls))
+    assert not np.array_equal(sim.start(x)[1], sim.start(early)[1])
