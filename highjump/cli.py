@@ -147,6 +147,15 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--workers", type=int, default=2,
                      help="Numba threads running simulations side by side (results do not "
                      "depend on it)")
+    side = opt.add_mutually_exclusive_group()
+    side.add_argument("--side-by-side", type=int, metavar="N",
+                      help="run the main run and the two repeats as independent tasks on a "
+                      "local Dask cluster of N one-core worker processes (no speculative "
+                      "trials, no thread waiting for the other; the same results; "
+                      "docs/scale_out.md). Not with --restart")
+    side.add_argument("--scheduler", metavar="ADDRESS",
+                      help="run the three runs on the Dask scheduler at ADDRESS, e.g. "
+                      "tcp://host:8786 (docs/scale_out.md)")
     opt.add_argument("--resume", action="store_true",
                      help="continue unfinished runs from their checkpoints")
     opt.add_argument("--fresh", action="store_true",

@@ -172,14 +172,19 @@ def match(args) -> int:
 
 def optimise(args) -> int:
     if args.restart or args.restart_from:  # --restart-from implies --restart
+        if args.side_by_side or args.scheduler:
+            raise ValueError("a restart is one run: --side-by-side and --scheduler are for "
+                             "the study's three runs")
         return _restart(args)
+    from highjump.distribute import sweep_client
     from highjump.studies.run import run_study
 
-    s = run_study(args.n, match_summary=args.match, budget=args.budget, seed=args.seed,
-                  workers=args.workers, resume=args.resume, results=args.results,
-                  progress=not args.no_progress, repeat_evaluations=args.repeat_evaluations,
-                  optimiser=args.optimiser, fresh=args.fresh,
-                  force_limit_bw=args.force_limit_bw)
+    with sweep_client(args.scheduler, args.side_by_side) as client:
+        s = run_study(args.n, match_summary=args.match, budget=args.budget, seed=args.seed,
+                      workers=args.workers, resume=args.resume, results=args.results,
+                      progress=not args.no_progress,
+                      repeat_evaluations=args.repeat_evaluations, optimiser=args.optimiser,
+                      fresh=args.fresh, force_limit_bw=args.force_limit_bw, client=client)
     print(f"optimisation {args.n} ({s['description']}): objective {s['objective_m']:.3f} m, "
           f"peak height {s['peak_height_m']:.3f} m, angular momentum "
           f"{s['angular_momentum_kg_m2_s']:.1f} kg m^2/s")

@@ -398,6 +398,14 @@ def test_restart_without_a_study_names_the_missing_summary(tmp_path, capsys):
     assert "opt2" in err and "summary.json" in err and "highjump optimise" in err
 
 
+def test_a_restart_refuses_to_run_side_by_side(tmp_path, capsys):
+    from highjump.cli import main
+
+    assert main(["optimise", "1", "--restart", "--side-by-side", "2", "--results",
+                 str(tmp_path)]) == 2
+    assert "a restart is one run" in capsys.readouterr().err
+
+
 def test_report_names_a_restart_as_the_best_run_with_its_gain():
     from highjump.studies.report import _best_run
 
@@ -405,3 +413,27 @@ def test_report_names_a_restart_as_the_best_run_with_its_gain():
     assert _best_run({"best_run": "restart_from_opt3", "runs": runs}) == \
         "restart_from_opt3 (+14.6 mm over main)"
     assert _best_run({"best_run": "main", "runs": runs}) == "main"
+
+
+def test_runs_side_by_side_on_dask_give_the_serial_study(match_summary, tmp_path):
+    """The three runs as tasks on a two-worker LocalCluster, one core each: the same
+    summary as the serial study on two threads (an annealing run does not depend on its batch
+    size), each run's record kept as it finishes; a rerun with --resume reruns nothing."""
+    from highjump.distribute import dask_client
+    from highjump.studies.run import run_study
+
+    kw = {"match_summary": match_summary, "progress": False, "evaluations": 60}
+    serial = run_study(1, results=tmp_path / "serial", workers=2, **kw)
+    with dask_client(workers=2) as client:
+        side = run_study(1, results=tmp_path / "side", client=client, **kw)
+        runs = tmp_path / "side" / "studies" / "opt1" / "runs"
+        assert sorted(p.name for p in runs.glob("*.json")) == [
+            "main.json", "repeat_a.json", "repeat_b.json"]
+        stamp = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.json")}
+        again = run_study(1, results=tmp_path / "side", client=client, resume=True, **kw)
+        assert {p.name: p.stat().st_mtime_ns for p in runs.glob("*.json")} == stamp
+    for s in (side, again):
+        assert {k: v for k, v in s.items() if k != "minutes"} == \
+            {k: v for k, v in serial.items() if k != "minutes"} | {
+                "runs": {n: {**r, "minutes": s["runs"][n]["minutes"]}
+                         for n, r in serial["runs"].items()}}

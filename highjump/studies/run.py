@@ -80,47 +80,52 @@ def _start_points(kind: int, model: MatchedModel, results) -> list[tuple[str, np
     return [("main", main), ("repeat_a", other), ("repeat_b", main)]
 
 
+RUN_NAMES = ("main", "repeat_a", "repeat_b")
+
+
 def run_study(kind: int, match_summary="results/match/summary.json", budget="quick", seed=0,
               workers=2, resume=False, results=RESULTS, progress=True,
               repeat_evaluations: int | None = None, evaluations: int | None = None,
               optimiser: str = "anneal", fresh: bool = False,
-              force_limit_bw: float | None = None) -> dict:
+              force_limit_bw: float | None = None, client=None) -> dict:
     """Optimisation `kind` and its two repeats with the registered `optimiser`
     (highjump.optimise.registry: "anneal" the paper's, "cmaes", ...) built for `budget`; the
     repeats differ by start, seed and parameter order (for an optimiser that uses one).
     `force_limit_bw`: also penalise a peak vertical ground force above that many body weights
-    (highjump.studies.objectives; not in the paper)."""
+    (highjump.studies.objectives; not in the paper). `client` (a Dask client): the three runs
+    go to its workers as independent tasks, each on one core (highjump.distribute; the
+    results are the same: an annealing run does not depend on its batch size)."""
     chosen = optimiser_named(optimiser)
     out = study_dir(kind, results)
-    checkpoints = {name: out / f"{name}{chosen.checkpoint_suffix}"
-                   for name in ("main", "repeat_a", "repeat_b")}
+    checkpoints = {name: out / f"{name}{chosen.checkpoint_suffix}" for name in RUN_NAMES}
     refuse_to_overwrite(checkpoints.values(), resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
     model = MatchedModel(match_summary, force_limit_bw=force_limit_bw)
     _ = model.simulator  # a bad match summary or recording fails here, with its message
     n = len(ACTIVATION_PARAMETER_NAMES)
-    orders = {"main": None, "repeat_a": np.arange(n)[::-1].copy(),
-              "repeat_b": np.random.default_rng(1000 + kind).permutation(n)}
-    runs = {}
-    began = time.perf_counter()
+    orders = {"main": None, "repeat_a": list(range(n))[::-1],
+              "repeat_b": np.random.default_rng(1000 + kind).permutation(n).tolist()}
     problem = problem_tag(match_summary, model)
-    evaluator = study_evaluator(model, kind, workers)
-    try:
-        for k, (name, x0) in enumerate(_start_points(kind, model, results)):
-            maxevl = repeat_evaluations if name != "main" and repeat_evaluations \
-                else evaluations
-            x0 = np.clip(x0, LOWER_BOUNDS, UPPER_BOUNDS)
-            opt = chosen.cls.for_budget(x0, LOWER_BOUNDS, UPPER_BOUNDS, BUDGETS[budget],
-                                        seed=seed + k, objective_scale=T0_M, maxevl=maxevl,
-                                        parameter_order=orders[name])
-            t_run = time.perf_counter()
-            ck = checkpoints[name]
-            res = run_optimiser(opt, evaluator, checkpoint=ck,
-                                resume=ck if resume and ck.exists() else None,
-                                progress=progress, tag=f"opt{kind}:{name}:{problem}")
-            runs[name] = run_record(model, kind, res, time.perf_counter() - t_run)
-    finally:
-        evaluator.close()
+    specs = []
+    for k, (name, x0) in enumerate(_start_points(kind, model, results)):
+        ck = checkpoints[name]
+        specs.append({
+            "kind": kind, "name": name, "optimiser": optimiser, "budget": budget,
+            "x0": np.clip(x0, LOWER_BOUNDS, UPPER_BOUNDS).tolist(), "order": orders[name],
+            "seed": seed + k,
+            "maxevl": repeat_evaluations if name != "main" and repeat_evaluations
+            else evaluations,
+            "checkpoint": str(ck), "tag": f"opt{kind}:{name}:{problem}"})
+    began = time.perf_counter()
+    if client is None:
+        evaluator = study_evaluator(model, kind, workers)
+        try:
+            runs = {spec["name"]: run_one(spec, model, evaluator, progress, resume)
+                    for spec in specs}
+        finally:
+            evaluator.close()
+    else:
+        runs = _runs_on(client, specs, model, out, resume, progress)
     best = max(runs, key=lambda r: runs[r]["objective_m"])
     heights = [r["nominal"]["peak_height_m"] for r in runs.values()]
     summary = {
@@ -137,6 +142,50 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     write_study(out, summary, source=f"highjump.studies, {optimiser}, budget {budget}, "
                                      f"seed {seed}")
     return summary
+
+
+def run_one(spec: dict, model: MatchedModel, evaluator=None, progress: bool = False,
+            resume: bool = False) -> dict:
+    """One run of a study from its spec (JSON-able: the start, order, seed and limits), on
+    `evaluator` or, without one, on a one-thread evaluator of its own (a sweep's task);
+    `resume`: from its checkpoint if there is one."""
+    chosen = optimiser_named(spec["optimiser"])
+    order = None if spec["order"] is None else np.array(spec["order"])
+    opt = chosen.cls.for_budget(np.array(spec["x0"]), LOWER_BOUNDS, UPPER_BOUNDS,
+                                BUDGETS[spec["budget"]], seed=spec["seed"],
+                                objective_scale=T0_M, maxevl=spec["maxevl"],
+                                parameter_order=order)
+    own = evaluator is None
+    evaluator = study_evaluator(model, spec["kind"], 1) if own else evaluator
+    began = time.perf_counter()
+    try:
+        ck = Path(spec["checkpoint"])
+        res = run_optimiser(opt, evaluator, checkpoint=ck,
+                            resume=ck if resume and ck.exists() else None, progress=progress,
+                            tag=spec["tag"])
+    finally:
+        if own:
+            evaluator.close()
+    return run_record(model, spec["kind"], res, time.perf_counter() - began)
+
+
+def _runs_on(client, specs, model, out: Path, resume: bool, progress: bool) -> dict:
+    """The runs as tasks of a sweep (each record kept in <out>/runs/ as it finishes; with
+    `resume` the records of finished runs are kept, otherwise every run starts over)."""
+    from highjump.distribute import SweepFailed, Task, run_sweep
+
+    runs_dir = out / "runs"
+    if not resume:
+        for name in RUN_NAMES:
+            (runs_dir / f"{name}.json").unlink(missing_ok=True)
+    tasks = [Task(spec["name"], run_one, {"spec": spec}) for spec in specs]
+    swept = run_sweep(tasks, runs_dir, client=client, shared={"model": model, "resume": resume},
+                      desc=f"opt{specs[0]['kind']} runs", progress=progress)
+    if not swept.ok:
+        raise SweepFailed(f"runs {sorted(swept.failed)} failed; their errors are in "
+                          f"{runs_dir}/<run>.failed.json (a rerun with --resume continues "
+                          f"from the checkpoints)")
+    return dict(zip((s["name"] for s in specs), swept.results, strict=True))
 
 
 def problem_tag(match_summary, model: MatchedModel) -> str:
