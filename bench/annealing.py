@@ -16,8 +16,8 @@ import numpy as np
 EVALUATIONS = {1: 2000, 4: 400}
 
 
-def _run(subject, kind: int, evaluations: int, reuse: bool) -> tuple[float, float, float]:
-    """(evaluations per second, reused share of steps, best objective)."""
+def _run(subject, kind: int, evaluations: int, reuse: bool) -> tuple[float, float, tuple]:
+    """(evaluations per second, reused share of steps, (best objective, best point))."""
     from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
     from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
     from highjump.studies.objectives import study_evaluator
@@ -33,7 +33,8 @@ def _run(subject, kind: int, evaluations: int, reuse: bool) -> tuple[float, floa
     result = run_optimiser(opt, evaluator, progress=False)
     rate = result.nfev / (time.perf_counter() - start)
     cache = model._batch.cache if model._batch is not None else None
-    return rate, (cache.reused_share if cache is not None else 0.0), result.f
+    return rate, (cache.reused_share if cache is not None else 0.0), (result.f,
+                                                                      result.x.tolist())
 
 
 def measure(subject, repeats: int) -> dict:
@@ -45,7 +46,7 @@ def measure(subject, repeats: int) -> dict:
             rate_on, share, f_on = _run(subject, kind, n, reuse=True)
             if f_on != f_off:
                 raise AssertionError(f"Opt {kind}: reuse changed the annealer's result "
-                                     f"({f_on!r} against {f_off!r})")
+                                     f"({f_on[0]!r} against {f_off[0]!r})")
             off.append(rate_off)
             on.append(rate_on)
             ratios.append(rate_on / rate_off)

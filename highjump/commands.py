@@ -4,6 +4,7 @@ and a typo answer at once."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 
@@ -176,15 +177,26 @@ def optimise(args) -> int:
             raise ValueError("a restart is one run: --side-by-side and --scheduler are for "
                              "the study's three runs")
         return _restart(args)
-    from highjump.distribute import sweep_client
+    from highjump.distribute import SchedulerUnreachable, SweepFailed, sweep_client
     from highjump.studies.run import run_study
 
-    with sweep_client(args.scheduler, args.side_by_side) as client:
-        s = run_study(args.n, match_summary=args.match, budget=args.budget, seed=args.seed,
-                      workers=args.workers, resume=args.resume, results=args.results,
-                      progress=not args.no_progress,
-                      repeat_evaluations=args.repeat_evaluations, optimiser=args.optimiser,
-                      fresh=args.fresh, force_limit_bw=args.force_limit_bw, client=client)
+    try:
+        with sweep_client(args.scheduler, args.side_by_side) as client:
+            s = run_study(args.n, match_summary=args.match, budget=args.budget,
+                          seed=args.seed, workers=args.workers, resume=args.resume,
+                          results=args.results, progress=not args.no_progress,
+                          repeat_evaluations=args.repeat_evaluations,
+                          optimiser=args.optimiser, fresh=args.fresh,
+                          force_limit_bw=args.force_limit_bw, client=client)
+    except (SweepFailed, SchedulerUnreachable) as err:
+        print(f"highjump: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        if not (args.side_by_side or args.scheduler):
+            raise  # the annealer's own handler has saved the checkpoint already
+        print("highjump: interrupted; the runs' checkpoints are kept (written every minute): "
+              "run the same command with --resume to continue", file=sys.stderr)
+        return 130
     print(f"optimisation {args.n} ({s['description']}): objective {s['objective_m']:.3f} m, "
           f"peak height {s['peak_height_m']:.3f} m, angular momentum "
           f"{s['angular_momentum_kg_m2_s']:.1f} kg m^2/s")

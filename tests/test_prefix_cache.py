@@ -70,6 +70,8 @@ def _scan_from_touchdown(a, b, dt, n_limit):
         if (_differs(t, a, b, ea, eb) or _differs(t + 0.5 * dt, a, b, ea, eb)
                 or _differs(t + dt, a, b, ea, eb)):
             return n
+    if _differs(n_limit * dt, a, b, ea, eb):  # where the takeoff outputs are evaluated
+        return n_limit - 1
     return n_limit
 
 
@@ -78,11 +80,14 @@ def test_the_bound_never_skips_a_changed_step():
     from touchdown finds, for every kind of parameter."""
     x = _x("opt1")
     rng = np.random.default_rng(3)
-    for _ in range(3000):
-        i = rng.integers(55)
+    for k in range(4000):
         y = x.copy()
-        y[i] = np.clip(y[i] + rng.normal(0, 0.05) * (UPPER_BOUNDS[i] - LOWER_BOUNDS[i]),
-                       LOWER_BOUNDS[i], UPPER_BOUNDS[i])
+        for i in rng.integers(55, size=1 + k % 3):  # one to three parameters
+            y[i] += rng.normal(0, 0.05) * (UPPER_BOUNDS[i] - LOWER_BOUNDS[i])
+            if k % 2:  # inside the bounds; otherwise times before touchdown, zero ramps
+                y[i] = np.clip(y[i], LOWER_BOUNDS[i], UPPER_BOUNDS[i])
+            elif ACTIVATION_PARAMETER_NAMES[i].endswith("time_s") and k % 8 == 0:
+                y[i] = 0.0
         assert first_changed_step(x, y, 4e-4, 500) == _scan_from_touchdown(x, y, 4e-4, 500)
 
 
@@ -130,7 +135,7 @@ def test_a_change_after_takeoff_is_the_stored_run(plain):
 def test_other_contact_stiffness_starts_from_touchdown(plain):
     sim = Simulator(plain.model, plain.touchdown, step_s=plain.step_s, athlete=plain.athlete)
     x = _x("match")
-    base = plain.model.contact_base.copy()
+    matched = plain.model.contact.copy()
     try:
         sim.run(x)
         plain.model.set_contact_factors([1.1, 1.0, 0.9])
@@ -139,7 +144,7 @@ def test_other_contact_stiffness_starts_from_touchdown(plain):
         _same(sim.run(y), plain.run(y))
         assert sim.cache.steps_reused == before
     finally:
-        plain.model.contact[:] = base
+        plain.model.contact[:] = matched
 
 
 def test_batches_with_reuse_equal_batches_without(model, plain):
@@ -194,7 +199,10 @@ def test_the_cache_keeps_its_capacity_most_recent_first():
     # another initial state or model: nothing to start from
     assert cache.best_start(late, np.ones(3), np.zeros(2), 4e-4) == (None, 0)
     assert cache.best_start(late, np.zeros(3), np.ones(2), 4e-4) == (None, 0)
-    assert cache.steps_total == 30 and cache.reused_share == 0.0
+    assert cache.reused_share == 0.0
+    cache.count(5, 10)
+    cache.count(0, 10)
+    assert cache.reused_share == 0.25
 
 
 def test_remembered_starts_follow_ramps_that_begin_before_touchdown(plain):

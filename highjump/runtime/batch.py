@@ -33,6 +33,7 @@ from highjump.runtime.simulation import (
 # columns of the batch output: status, takeoff step, the two contact peaks, then the
 # takeoff_outputs row
 STATUS_COL, STEPS_COL, PEAKS_COL, OUTPUTS_COL = 0, 1, 2, 4
+BLOCK = 64  # rows whose histories exist at once (about 0.8 MB each)
 
 
 @njit(parallel=True, cache=True)
@@ -78,8 +79,15 @@ class BatchSimulator:
         self.cache = TrajectoryCache() if reuse else None
 
     def run_many(self, X: np.ndarray) -> list[TakeoffResult]:
+        X = np.atleast_2d(X)
+        out = []
+        for i in range(0, len(X), BLOCK):  # histories for a block at a time
+            out += self._run_block(X[i:i + BLOCK])
+        return out
+
+    def _run_block(self, X: np.ndarray) -> list[TakeoffResult]:
         sim = self.simulator
-        starts = [sim.start(x) for x in np.atleast_2d(X)]
+        starts = [sim.start(x) for x in X]
         X = np.array([x for x, _ in starts])
         Y0 = np.array([y for _, y in starts])
         heel_x = sim._heel_x(Y0[0])  # q and u at touchdown do not depend on the controls
@@ -111,11 +119,13 @@ class BatchSimulator:
         finally:
             numba.set_num_threads(previous)
         if self.cache is not None:
-            for i in range(m):
+            for i in range(max(0, m - self.cache.capacity), m):  # the rest would be evicted
                 n = int(out[i, STEPS_COL])
-                self.cache.count_reused(int(n0[i]))
                 self.cache.add(StoredRun(X[i], Y0[i], sig, int(out[i, STATUS_COL]), n,
-                                         hist_y[i], hist_aux[i], hist_anchor[i]))
+                                         hist_y[i, :n + 1].copy(), hist_aux[i, :n + 1].copy(),
+                                         hist_anchor[i, :n + 1].copy()))
+            for i in range(m):
+                self.cache.count(int(n0[i]), int(out[i, STEPS_COL]))
         return [self._result(row, sim.step_s, sim.model.gravity) for row in out]
 
     @staticmethod

@@ -65,7 +65,8 @@ def earliest_change_s(a, b):
 @njit(cache=True)
 def first_changed_step(a, b, dt, n_limit):
     """The first step n < n_limit whose RK4 stage times (the floats rk4_step forms from
-    t = n dt) give controls `a` and `b` different activations; n_limit if none does."""
+    t = n dt) give controls `a` and `b` different activations (the last one also when they
+    differ at n_limit dt, where a takeoff's outputs are evaluated); n_limit if none does."""
     ea = np.empty(10)
     eb = np.empty(10)
     bound = earliest_change_s(a, b)
@@ -77,6 +78,9 @@ def first_changed_step(a, b, dt, n_limit):
         if (_differs(t, a, b, ea, eb) or _differs(t + 0.5 * dt, a, b, ea, eb)
                 or _differs(t + dt, a, b, ea, eb)):
             return n
+    # the takeoff state's outputs are evaluated at n_limit dt (not the last stage's float)
+    if n_limit > 0 and _differs(n_limit * dt, a, b, ea, eb):
+        return n_limit - 1
     return n_limit
 
 
@@ -143,12 +147,13 @@ class TrajectoryCache:
         return best, best_n
 
     def add(self, run: StoredRun) -> None:
-        self.steps_total += run.n
         self.runs.insert(0, run)
         del self.runs[self.capacity:]
 
-    def count_reused(self, steps: int) -> None:
-        self.steps_reused += steps
+    def count(self, reused: int, steps: int) -> None:
+        """A run of `steps` steps, the first `reused` of them taken from a stored run."""
+        self.steps_reused += reused
+        self.steps_total += steps
 
     @property
     def reused_share(self) -> float:

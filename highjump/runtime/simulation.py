@@ -84,7 +84,7 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
         hist_anchor[n, 0] = anchors[0]
         hist_anchor[n, 1] = anchors[1]
         if not rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n]):
-            hist_y[n + 1] = y
+            hist_y[n + 1] = np.nan  # the step has no result (the solve left udot unset)
             return NOT_POSITIVE_DEFINITE, n + 1
         hist_y[n + 1] = y
         for i in range(y.shape[0]):
@@ -250,7 +250,12 @@ class Simulator:
         t = 0: the last few of each are remembered (an annealer changes them in one trial of
         five)."""
         controls = np.array(controls, dtype=np.float64, copy=True)
-        model = self.model.gen.tobytes() + self.model.p.tobytes()
+        if self.cache is None:  # no reuse: every start computed (whole-takeoff benchmarks)
+            feasible = self.feasible_controls(controls)
+            return feasible, self.initial_state(feasible)
+        m = self.model
+        model = b"".join(np.ascontiguousarray(a).tobytes() for a in (
+            m.gen, m.p, m.cc_damping, m.touchdown_torque_bounds, m.prescribed.at(0.0)))
         act0 = np.empty(10)
         activation_levels(0.0, controls, act0)
         key = controls[INITIAL_LEVELS].tobytes() + act0.tobytes() + model
@@ -302,8 +307,8 @@ class Simulator:
                                    self.hist_aux, self.hist_anchor, n0)
         else:
             n = n0
-        if self.cache is not None:
-            self.cache.count_reused(n0)
+        if self.cache is not None:  # (row n of hist_aux is written by run(), never reused)
+            self.cache.count(n0, n)
             self.cache.add(StoredRun(controls.copy(), y0.copy(), sig, status, n,
                                      self.hist_y[:n + 1].copy(), self.hist_aux[:n + 1].copy(),
                                      self.hist_anchor[:n + 1].copy()))

@@ -115,7 +115,7 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
             "seed": seed + k,
             "maxevl": repeat_evaluations if name != "main" and repeat_evaluations
             else evaluations,
-            "checkpoint": str(ck), "tag": f"opt{kind}:{name}:{problem}"})
+            "checkpoint": str(ck.resolve()), "tag": f"opt{kind}:{name}:{problem}"})
     began = time.perf_counter()
     if client is None:
         evaluator = study_evaluator(model, kind, workers)
@@ -179,8 +179,10 @@ def _runs_on(client, specs, model, out: Path, resume: bool, progress: bool) -> d
         for name in RUN_NAMES:
             (runs_dir / f"{name}.json").unlink(missing_ok=True)
     tasks = [Task(spec["name"], run_one, {"spec": spec}) for spec in specs]
+    # a run that raises is not retried (it would start over); a lost worker's run is rerun
+    # by the scheduler, from its checkpoint when resuming
     swept = run_sweep(tasks, runs_dir, client=client, shared={"model": model, "resume": resume},
-                      desc=f"opt{specs[0]['kind']} runs", progress=progress)
+                      desc=f"opt{specs[0]['kind']} runs", progress=progress, retries=0)
     if not swept.ok:
         raise SweepFailed(f"runs {sorted(swept.failed)} failed; their errors are in "
                           f"{runs_dir}/<run>.failed.json (a rerun with --resume continues "
