@@ -1,7 +1,6 @@
 """Runs that start from a stored run's start (highjump.runtime.prefix_cache) equal full runs
 to the last bit, and do reuse what they may."""
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -24,13 +23,13 @@ from highjump.runtime.prefix_cache import (
 )
 from highjump.runtime.simulation import Simulator
 from highjump.studies.objectives import MatchedModel, perturbed, study_evaluator
+from highjump.studies.run import read_summary, study_solution
 
 QUICK = Path(__file__).resolve().parents[1] / "docs" / "results" / "quick"
 
 
-def _x(name):
-    params = json.loads((QUICK / f"{name}_summary.json").read_text())["parameters"]
-    return np.array([params[n] for n in ACTIVATION_PARAMETER_NAMES])
+def _x(name):  # a shipped result's 55 activation parameters
+    return study_solution(read_summary(QUICK / f"{name}_summary.json"))
 
 
 @pytest.fixture(scope="module")
