@@ -104,3 +104,21 @@ def test_the_compensating_refit_keeps_the_factors_in_the_matchs_range(lin, thres
     from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
     assert np.all(x[:55] >= np.minimum(LOWER_BOUNDS, lin.controls) - 1e-9)
     assert np.all(x[:55] <= np.maximum(UPPER_BOUNDS, lin.controls) + 1e-9)
+
+
+def test_a_true_effect_without_a_signature_is_a_case_that_cannot_show_it(lin, thresholds):
+    """An end-to-end case whose true effect's simulation fails at the match has no signature
+    (measured on an end-to-end biarticular-coupling match): the row says so and does not
+    count the case as showable, instead of the whole validation failing."""
+    from highjump.diagnosis.validate import attributed_row
+
+    saved = lin.signatures.pop("biarticular_coupling")
+    try:
+        case = {"truth": ["biarticular_coupling"],
+                "magnitudes": {"biarticular_coupling": 0.5}, "seed": 3}
+        row = attributed_row(lin, case, lin.recorded_residual(), thresholds)
+    finally:
+        lin.signatures["biarticular_coupling"] = saved
+    assert row["truth_without_signature"] == ["biarticular_coupling"]
+    assert row["visibility"] == 0.0 and not row["showable"]
+    assert "biarticular_coupling" not in row["top"]

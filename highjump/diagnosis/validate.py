@@ -65,10 +65,17 @@ def attributed_row(lin, case: dict, residual: np.ndarray, thresholds: dict,
     """The case's attribution as a row; `keep_gains` adds each candidate's gain, threshold
     and held-out gain (what rescoring with other thresholds needs)."""
     result = which.attribute(lin, residual, thresholds)
-    truth_vec = sum((lin.signatures[t] for t in case["truth"]), np.zeros_like(lin.s0))
+    # a true effect whose simulation fails at this match has no signature: no refit can name
+    # it, and the case cannot show it (measured: biarticular coupling on an end-to-end match)
+    unsimulable = [t for t in case["truth"] if t not in lin.signatures]
+    truth_vec = sum((lin.signatures[t] for t in case["truth"] if t not in unsimulable),
+                    np.zeros_like(lin.s0))
     visibility = float(np.linalg.norm(lin.project(truth_vec))) if case["truth"] else 0.0
+    if unsimulable:
+        visibility = 0.0
     ranked = [r["candidate"] for r in result["ranking"]]
     row = {**case, "attributed": result["attributed"], "top": ranked[:2],
+           **({"truth_without_signature": unsimulable} if unsimulable else {}),
            "visibility": visibility, "showable": visibility >= SHOWABLE_VISIBILITY,
            "gap_before": result["gap_before_rms_floor"],
            "gap_null": result["gap_null_refit_rms_floor"],
