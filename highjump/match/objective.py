@@ -93,9 +93,7 @@ class MatchObjective:
                 {"touchdown": flight_touchdown_conditions(processed)}, self.recording_path)
             td["source"] = f"flight frames up to touchdown of {self.recording_path}"
             sim = Scenario(athlete, td, processed.prescribed_motion(), effects=self.effects,
-                           step_s=self.step_s).simulator()
-            if not self.reuse:
-                sim.cache = None
+                           step_s=self.step_s, reuse=self.reuse).simulator()
             self._built = (sim, processed, target_from(processed))
             if self.force_plate is not None:
                 from highjump.checks.audit import body_weight_n

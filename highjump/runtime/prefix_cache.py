@@ -125,7 +125,6 @@ class TrajectoryCache:
         """(stored run, step to start from): the stored run sharing the longest start with
         `controls` (among those with the fewest differing parameters), or (None, 0)."""
         same = [r for r in self.runs if np.array_equal(r.y0, y0)
-                and r.signature.shape == signature.shape
                 and np.array_equal(r.signature, signature)]
         if not same:
             return None, 0

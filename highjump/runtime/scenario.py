@@ -36,6 +36,7 @@ class Scenario:
     contact_factors: dict = field(default_factory=dict)
     effects: EffectSet = field(default_factory=EffectSet)
     step_s: float = DEFAULT_STEP_S
+    reuse: bool = True  # runs start from recent runs' stored starts (exact; off: benchmarks)
 
     def simulator(self) -> Simulator:
         athlete = (self.athlete if isinstance(self.athlete, Athlete)
@@ -49,4 +50,4 @@ class Scenario:
         model = build_model(athlete, prescribed, eom, self.effects)
         if self.contact_factors:
             model.set_contact_factors(self.contact_factors)
-        return Simulator(model, td, step_s=self.step_s, athlete=athlete)
+        return Simulator(model, td, step_s=self.step_s, athlete=athlete, reuse=self.reuse)

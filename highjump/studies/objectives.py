@@ -133,7 +133,7 @@ class MatchedModel:
         kwargs = {} if step_s is None else {"step_s": step_s}
         if summary.get("force_plate"):  # the match's score had the plate's component
             kwargs["force_plate"] = summary["force_plate"]
-        self._match = MatchObjective(self.recording, effects=effects, **kwargs)
+        self._match = MatchObjective(self.recording, effects=effects, reuse=reuse, **kwargs)
         self._ready = False
         self._batch = None
 
@@ -145,8 +145,6 @@ class MatchedModel:
         sim = self._match.build()[0]
         if not self._ready:
             sim.model.set_contact_factors(self.factors)
-            if not self.reuse:
-                sim.cache = None
             self._ready = True
         return sim
 
