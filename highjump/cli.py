@@ -332,6 +332,18 @@ def _add_polish(parser) -> None:
                         help="add the simulation's own step error (its channels at the step "
                         "against half of it) to the noise floor: the force plate's impact is "
                         "step-sensitive")
+    parser.add_argument("--anneal-fit", type=int, default=0, metavar="EVALUATIONS",
+                        help="anneal each match again on the compared channels first (the "
+                        "diagnosis's whitened misfit, the inputs as parameters with "
+                        "--refit-inputs; at most EVALUATIONS, about 17 ms each with a plate), "
+                        "then polish from there: the paper's score does not find the "
+                        "recording's basin (0: off)")
+    parser.add_argument("--nonlinear-refit", type=int, default=0, metavar="SIMULATIONS",
+                        help="also refit each candidate with the effect in the model (activations, "
+                        "factors and any refitted inputs; quasi-Newton from the linearisation, "
+                        "at most SIMULATIONS runs a trial, 30 measured to converge) against the "
+                        "null refit of the same budget; a candidate must lower every trial's "
+                        "misfit (0: the linear attribution only)")
 
 
 def main(argv=None) -> int:

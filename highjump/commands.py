@@ -310,6 +310,11 @@ def gap_validate(args) -> int:
     from highjump.studies.objectives import MatchedModel
     from highjump.validation.gap_rematch import validate_rematch
 
+    if args.nonlinear_refit and not args.rematch:
+        print("highjump: error: --nonlinear-refit needs --rematch (the linearised validation "
+              "makes its cases at the match, where the linear attribution is exact)",
+              file=sys.stderr)
+        return 2
     try:  # the client first: a wrong address fails before the linearisation
         with sweep_client(args.scheduler, args.workers) as client:
             if args.rematch:
@@ -335,5 +340,10 @@ def gap_validate(args) -> int:
     print(f"{s['cases']} {kind}: top-1 {100 * s['top1_accuracy']:.0f} % and top-2 "
           f"{100 * s['top2_accuracy']:.0f} % on the {s['showable_cases']} the data can show, "
           f"false alarms {100 * s['false_alarm_rate']:.0f} %")
+    if "nonlinear_attribution" in out:
+        s = out["nonlinear_attribution"]["with_fitting_noise"]["test"]
+        print(f"each candidate refitted with its effect (fitting noise in the thresholds): "
+              f"top-1 {100 * s['top1_accuracy']:.0f} % on the {s['showable_cases']} showable, "
+              f"false alarms {100 * s['false_alarm_rate']:.0f} %")
     print(f"wrote {args.out}/{name}.md and {name}.json")
     return 0

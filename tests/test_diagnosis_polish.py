@@ -131,10 +131,12 @@ def test_refit_options_round_trip_and_refuse_bad_values():
 
     from highjump.diagnosis.options import RefitOptions
 
-    args = SimpleNamespace(force_plates=True, polish=12, refit_inputs=True, step_floor=False)
+    args = SimpleNamespace(force_plates=True, polish=12, refit_inputs=True, step_floor=False,
+                           nonlinear_refit=30, anneal_fit=500)
     opts = RefitOptions.from_args(args)
     assert opts.as_dict() == {"force_plates": True, "polish": 12, "refit_inputs": True,
-                              "step_floor": False}
+                              "step_floor": False, "nonlinear": 30, "anneal": 500}
+    assert "annealed again" in opts.phrases() and "refitted with the effect" in opts.phrases()
     assert RefitOptions.coerce(opts.as_dict()) == opts
     assert RefitOptions.coerce(None) == RefitOptions()
     assert "polished" in opts.phrases() and "inputs" in opts.phrases()
@@ -143,3 +145,5 @@ def test_refit_options_round_trip_and_refuse_bad_values():
         RefitOptions.coerce({"polsh": 3})
     with pytest.raises(ValueError, match="polish = -1"):
         RefitOptions(polish=-1)
+    with pytest.raises(ValueError, match="anneal = 2.5"):
+        RefitOptions(anneal=2.5)

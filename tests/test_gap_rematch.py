@@ -40,9 +40,14 @@ def test_two_cases_end_to_end_and_a_rerun_skips_them(tmp_path, monkeypatch):
     # (nothing synthesized or matched again), plates added beside the recordings
     plates = gr.validate_rematch(tmp_path / "plates", cases=CASES, trials=("main", "fast"),
                                  floor_draws=6, null_draws=4,
-                                 options=RefitOptions(force_plates=True),
+                                 options=RefitOptions(force_plates=True, nonlinear=3),
                                  matches_from=tmp_path / "cases")
-    assert plates["force_plates"]
+    assert plates["force_plates"] and plates["nonlinear"] == 3
+    for row in plates["rows"]:  # every candidate refitted in both trials
+        assert {r["candidate"] for r in row["nonlinear"]["ranking"]} == set(row["candidates"])
+        assert set(row["nonlinear"]["null_rms_floor"]) == {"trial_main", "trial_fast"}
+    assert "refitted with the effect in the model" in (tmp_path / "plates"
+                                                       / "gap_rematch.md").read_text()
     for k, row in enumerate(plates["rows"]):
         assert row["match_scores_pct"] == out["rows"][k]["match_scores_pct"]
         for trial in ("main", "fast"):
@@ -81,3 +86,24 @@ def test_fitting_noise_file_errors_name_the_file(tmp_path):
         gr.read_fitting_noise(bad)
     with pytest.raises(ValueError, match="x.json"):
         gr.read_fitting_noise(tmp_path / "missing" / "x.json")
+
+
+def _nl_row(truth, gains, per_trial_ok=None):
+    ok = per_trial_ok or {}
+    return {"truth": truth, "nonlinear": {"top": sorted(gains, key=lambda n: -gains[n])[:2],
+            "ranking": [{"candidate": n, "gain": g, "threshold": 10.0,
+                         "every_trial_better": ok.get(n, True)} for n, g in gains.items()]}}
+
+
+def test_nonlinear_rows_pick_show_and_raise_thresholds_leaving_each_case_out():
+    rows = [_nl_row([], {"a": 30.0, "b": 4.0}), _nl_row([], {"a": 8.0, "b": 3.0}),
+            _nl_row(["b"], {"a": 15.0, "b": 25.0}),
+            _nl_row(["a"], {"a": 50.0, "b": 12.0}, per_trial_ok={"a": False})]
+    plain = gr.nonlinear_rows(rows)
+    assert [r["attributed"] for r in plain] == [["a"], [], ["b"], ["b"]]
+    assert [r["showable"] for r in plain] == [False, False, True, True]
+    raised = gr.nonlinear_rows(rows, fitting_noise=True)
+    # row 0: a's threshold 2 x 8 = 16 < 30 stays a false alarm; row 1: 2 x 30 = 60;
+    # row 2: a 15 < 60, b 25 > 2 x 4 = 8; row 3: a fails a trial, b 12 > 8
+    assert [r["attributed"] for r in raised] == [["a"], [], ["b"], ["b"]]
+    assert raised[2]["showable"] and raised[2]["truth_gain"] == 25.0

@@ -18,22 +18,33 @@ class RefitOptions:
     highjump.diagnosis.polish). refit_inputs: the measured inputs (touchdown state, prescribed
     histories) join the polish and the refit the attribution projects away
     (highjump.diagnosis.input_nuisance). step_floor: the simulation's step error joins the
-    noise floor (Comparison.add_step_floor)."""
+    noise floor (Comparison.add_step_floor). nonlinear: each candidate also refitted with the
+    effect in the model, at most this many simulations a trial, against the null refit of the
+    same budget (0: the linear attribution only; highjump.diagnosis.nonlinear). anneal: each
+    match first annealed again on the compared channels, at most this many evaluations
+    (before any polish; highjump.diagnosis.anneal_fit)."""
 
     force_plates: bool = False
     polish: int = 0
     refit_inputs: bool = False
     step_floor: bool = False
+    nonlinear: int = 0
+    anneal: int = 0
 
     def __post_init__(self):
-        if isinstance(self.polish, bool) or not isinstance(self.polish, int) or self.polish < 0:
-            raise ValueError(f"polish = {self.polish!r}: expected a number of evaluations >= 0")
+        for name in ("polish", "nonlinear", "anneal"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} = {value!r}: expected a number of evaluations >= 0")
 
     @classmethod
     def from_args(cls, args) -> RefitOptions:
-        """From the CLI's --force-plates, --polish, --refit-inputs and --step-floor."""
+        """From the CLI's --force-plates, --polish, --refit-inputs, --step-floor,
+        --nonlinear-refit and --anneal-fit."""
         return cls(force_plates=bool(args.force_plates), polish=int(args.polish),
-                   refit_inputs=bool(args.refit_inputs), step_floor=bool(args.step_floor))
+                   refit_inputs=bool(args.refit_inputs), step_floor=bool(args.step_floor),
+                   nonlinear=int(getattr(args, "nonlinear_refit", 0)),
+                   anneal=int(getattr(args, "anneal_fit", 0)))
 
     @classmethod
     def coerce(cls, value) -> RefitOptions:
@@ -56,12 +67,16 @@ class RefitOptions:
         """What the options add, for the reports' one-line descriptions."""
         return (("; the force plates' ground force compared as well" if self.force_plates
                  else "")
+                + (f"; each match first annealed again on the compared channels "
+                   f"({self.anneal} evaluations)" if self.anneal else "")
                 + ("; each match first polished on the compared channels (least squares, "
                    "activations and stiffness factors)" if self.polish else "")
                 + ("; the measured inputs (touchdown state, prescribed histories) refitted "
                    "too" if self.refit_inputs else "")
                 + ("; the simulation's step error in the noise floor" if self.step_floor
-                   else ""))
+                   else "")
+                + (f"; each candidate refitted with the effect in the model ({self.nonlinear} "
+                   "simulations a trial) against the null refit" if self.nonlinear else ""))
 
 
 PLAIN = RefitOptions()

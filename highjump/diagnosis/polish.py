@@ -55,13 +55,14 @@ class Polished:
 
 
 def polish(comparison, sim, controls, factors, max_evaluations: int = 12,
-           progress=None, inputs: bool = False) -> Polished:
+           progress=None, inputs: bool = False, start_offsets=None) -> Polished:
     """Fit activations and stiffness factors to `comparison`'s recording from (controls,
     factors); at most `max_evaluations` residual evaluations (each Jacobian costs 58 more
     simulations). `inputs`: refit the measured inputs too (the touchdown state and the
     prescribed histories' corrections, 20 more parameters, each within PRIOR_BOUND of its
     measurement sigma, the prior as residual rows offset / sigma;
-    highjump.diagnosis.input_nuisance)."""
+    highjump.diagnosis.input_nuisance); `start_offsets`: where the inputs start (default
+    the processed values)."""
     controls = sim.feasible_controls(np.asarray(controls, dtype=float))
     n_act, n_fac = len(controls), len(factors)
     lo = np.concatenate([LOWER_BOUNDS, np.full(n_fac, FACTOR_BOUNDS[0])])
@@ -74,7 +75,10 @@ def polish(comparison, sim, controls, factors, max_evaluations: int = 12,
             raise ValueError("the comparison has no input sigma to refit the inputs by")
         lo = np.concatenate([lo, -input_nuisance.PRIOR_BOUND * in_sigma])
         hi = np.concatenate([hi, input_nuisance.PRIOR_BOUND * in_sigma])
-        theta0 = np.concatenate([theta0, np.zeros(len(in_sigma))])
+        start = (np.zeros(len(in_sigma)) if start_offsets is None
+                 else np.clip(np.asarray(start_offsets, dtype=float), lo[len(theta0):],
+                              hi[len(theta0):]))
+        theta0 = np.concatenate([theta0, start])
     n_sim = n_act + n_fac  # parameters past these are the inputs'
     recorded = comparison.recorded_vector()
     bias = comparison.bias if comparison.bias is not None else 0.0

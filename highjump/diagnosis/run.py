@@ -44,21 +44,29 @@ def _linearise(matched, floor_draws: int, seed: int, progress=None,
     inputs, step_floor = options.refit_inputs, options.step_floor
     comp = Comparison.build(sim, controls, recorded, processed, draws=floor_draws, seed=seed,
                             plate=plate, step_floor=step_floor, inputs=inputs)
-    factors, polished = matched.factors, None
+    factors, polished, annealed, offsets = matched.factors, None, None, None
+    if options.anneal:
+        from highjump.diagnosis.anneal_fit import anneal_fit
+
+        annealed = anneal_fit(comp, sim, controls, factors, options.anneal, inputs, seed)
+        controls, factors, offsets = annealed.controls, annealed.factors, annealed.input_offsets
     if options.polish:
-        from highjump.diagnosis.comparison import variant
         from highjump.diagnosis.polish import polish as polish_fit
-        from highjump.effects import EffectSet
 
         polished = polish_fit(comp, sim, controls, factors, max_evaluations=options.polish,
-                              progress=progress, inputs=inputs)
-        controls, factors = polished.controls, polished.factors
-        sim = variant(sim, factors, EffectSet(), polished.input_offsets)
+                              progress=progress, inputs=inputs, start_offsets=offsets)
+        controls, factors, offsets = polished.controls, polished.factors, polished.input_offsets
+    if annealed is not None or polished is not None:
+        from highjump.diagnosis.comparison import variant
+        from highjump.effects import EffectSet
+
+        sim = variant(sim, factors, EffectSet(), offsets)
         comp = Comparison.build(sim, controls, recorded, processed, draws=floor_draws,
                                 seed=seed, plate=plate, step_floor=step_floor, inputs=inputs)
     lin = which.Linearisation(comp, sim, controls, factors, progress=None,
                               inputs=inputs)
     lin.polished = None if polished is None else polished.as_dict()
+    lin.annealed = None if annealed is None else annealed.as_dict()
     return lin
 
 
@@ -139,6 +147,8 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
            "refit_inputs": options.refit_inputs, "step_floor": options.step_floor,
            "polished": dict(zip(trials, (t.polished for t in getattr(lin, "trials", [lin])),
                                 strict=True)) if options.polish else None,
+           "annealed": dict(zip(trials, (t.annealed for t in getattr(lin, "trials", [lin])),
+                                strict=True)) if options.anneal else None,
            "gap_before_rms_floor": result["gap_before_rms_floor"],
            "gap_null_refit_rms_floor": result["gap_null_refit_rms_floor"],
            "gap_after_rms_floor": result["gap_after_rms_floor"],
@@ -164,6 +174,14 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
                                    f"{k} {v['gap_null_refit_rms_floor']:.2f} -> "
                                    f"{v['gap_after_rms_floor']:.2f}" for k, v in g.items())
                                + " floors.")
+    if options.nonlinear:
+        from highjump.diagnosis import nonlinear
+
+        out["nonlinear"] = nl = nonlinear.summary(lin, thresholds, options.nonlinear, progress)
+        out["verdict"] += (" Each candidate refitted with the effect in the model: "
+                           + (f"{nl['attributed'][0]} lowers every trial's misfit beyond its "
+                              "threshold." if nl["attributed"] else
+                              "no candidate lowers every trial's misfit beyond its threshold."))
     section = ""
     if split:
         out["split"] = _split(matched, out_dir, split_draws, seed, progress)
@@ -226,6 +244,22 @@ def which_markdown(out: dict, top: int = 8) -> str:
             cells = [f"{v[c]:.2f}" + (f" ({v['spread'][c]:.2f})" if joint else "")
                      for c in ("matched", "refit_without", "refit_with_effects")]
             lines.append(f"| {k} | " + " | ".join(cells) + " |")
+    nl = out.get("nonlinear")
+    if nl:
+        lines += ["", f"Each candidate refitted with the effect in the model ({nl['simulations']} "
+                  "simulations a trial, quasi-Newton from the linearisation) against the null "
+                  "refit of the same budget: gain = the fall of the misfit (noise floors "
+                  "squared); a candidate must lower every trial's misfit and beat its "
+                  "threshold. Null refit rms: " + ", ".join(
+                      f"{t} {v:.2f}" for t, v in nl["null_rms_floor"].items() if v is not None)
+                  + " floors.", "",
+                  "| candidate | gain | threshold | every trial better | attributed |",
+                  "|---|---|---|---|---|"]
+        for r in nl["ranking"][:top]:
+            gain = "failed" if r["gain"] is None else f"{r['gain']:.1f}"
+            lines.append(f"| {r['candidate']} | {gain} | {r['threshold']:.1f} | "
+                         f"{'yes' if r['every_trial_better'] else 'no'} | "
+                         f"{'yes' if r['candidate'] in nl['attributed'] else ''} |")
     lines += ["", "Look-alikes (cosine >= 0.9): "
               + ("; ".join(" ~ ".join(g) for g in out["look_alikes"]) or "none") + ".", ""]
     return "\n".join(lines)

@@ -18,7 +18,7 @@ import json
 import tomllib
 from pathlib import Path
 
-from highjump.diagnosis import which
+from highjump.diagnosis import nonlinear, which
 from highjump.diagnosis.options import PLAIN, RefitOptions
 from highjump.diagnosis.run import linearise_trials
 from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, attributed_row, score
@@ -88,6 +88,11 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
                            options=options)
     thresholds = which.thresholds_from(which.null_gains(lin, null_draws, 0), threshold_factor)
     row = attributed_row(lin, case, lin.recorded_residual(), thresholds, keep_gains=True)
+    if options.polish or options.anneal:  # how far each trial's fits went
+        row["fits"] = {n: {"annealed": t.annealed, "polished": t.polished}
+                       for t, n in zip(*nonlinear.trials_of(lin), strict=True)}
+    if options.nonlinear:
+        row["nonlinear"] = nonlinear.summary(lin, thresholds, options.nonlinear)
     matched = [json.loads(Path(s).read_text()) for s in summaries]
     row["match_scores_pct"] = [m["score_pct"] for m in matched]
     row["matched_on_plates"] = all(m.get("force_plate") for m in matched)
@@ -126,6 +131,10 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
            "matches_from": None if matches_from is None else str(matches_from),
            "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
            "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
+    if all("nonlinear" in r for r in rows):
+        plain, raised = nonlinear_rows(rows), nonlinear_rows(rows, fitting_noise=True)
+        out["nonlinear_attribution"] = {"test": score(plain), "rows": plain,
+                            "with_fitting_noise": {"test": score(raised), "rows": raised}}
     (out_dir / "gap_rematch.json").write_text(json.dumps(out, indent=1))
     (out_dir / "gap_rematch.md").write_text(markdown(out))
     return out
@@ -167,6 +176,38 @@ def rescore(rows: list[dict]) -> list[dict]:
         passing = [(c["gain"] / th[n], n) for n, c in row["candidates"].items()
                    if c["gain"] > th[n] and (c["heldout_gain"] is None or c["heldout_gain"] > 0)]
         out.append({**row, "attributed": [max(passing)[1]] if passing else []})
+    return out
+
+
+def nonlinear_rows(rows: list[dict], fitting_noise: bool = False) -> list[dict]:
+    """The rows as the nonlinear attribution scores them (highjump.diagnosis.nonlinear):
+    its pick and top two, and showable where the true candidates' own refit beats the null
+    refit by more than its threshold (the data show the effect once it is in the model).
+    `fitting_noise`: each candidate's threshold raised to THRESHOLD_FACTOR x its largest
+    gain on the other no-effect cases (the case itself left out)."""
+    out = []
+    for k, row in enumerate(rows):
+        nl = row["nonlinear"]
+        ranking = {r["candidate"]: r for r in nl["ranking"]}
+        th = {n: r["threshold"] for n, r in ranking.items()}
+        if fitting_noise:
+            worst: dict[str, float] = {}
+            for j, other in enumerate(rows):
+                if other["truth"] or j == k:
+                    continue
+                for r in other["nonlinear"]["ranking"]:
+                    if r["gain"] is not None:
+                        worst[r["candidate"]] = max(worst.get(r["candidate"], 0.0), r["gain"])
+            th = which.raised_thresholds(th, worst)
+        passing = sorted(((r["gain"] / max(th[n], 1e-12), n) for n, r in ranking.items()
+                          if r["every_trial_better"] and r["gain"] > th[n]), reverse=True)
+        truth_gains = [ranking[t]["gain"] for t in row["truth"] if t in ranking]
+        showable = bool(row["truth"]) and any(
+            g is not None and g > th[t] for t, g in zip(row["truth"], truth_gains,
+                                                        strict=False))
+        out.append({**row, "attributed": [passing[0][1]] if passing else [],
+                    "top": nl["top"], "showable": showable,
+                    "truth_gain": truth_gains[0] if len(truth_gains) == 1 else None})
     return out
 
 
@@ -220,6 +261,33 @@ def markdown(out: dict) -> str:
         lines += [f"| {', '.join(r['truth']) or 'none'}"
                   + (" (shipped track)" if r.get("track") else "")
                   + f" | {', '.join(r['attributed']) or '-'} |" for r in w["rows"]]
+    n = out.get("nonlinear_attribution")
+    if n:
+        lines += ["", "## Each candidate refitted with the effect in the model", "",
+                  "The activations, stiffness factors and refitted inputs of every trial "
+                  "refitted with each candidate's effect in the model (quasi-Newton from the "
+                  "linearisation) against the null refit of the same budget; a candidate must "
+                  "lower every trial's misfit and beat its threshold; a case is showable when "
+                  "its true candidate does (highjump.diagnosis.nonlinear).", "",
+                  "| thresholds | showable | top-1 | top-2 | false alarms | wrong effect |",
+                  "|---|---|---|---|---|---|"]
+        for label, t in (("at the match's own noise", n["test"]),
+                         ("with the fitting noise", n["with_fitting_noise"]["test"])):
+            lines.append(f"| {label} | {t['showable_cases']} | {_pct(t['top1_accuracy'])} | "
+                         f"{_pct(t['top2_accuracy'])} | {_pct(t['false_alarm_rate'])} | "
+                         f"{_pct(t['wrong_effect_rate'])} |")
+        lines += ["", "| truth | attributed (with fitting noise) | top two | the truth's gain "
+                  "[floors^2] | null refit rms per trial [floors] |", "|---|---|---|---|---|"]
+        for r, w in zip(n["rows"], n["with_fitting_noise"]["rows"], strict=True):
+            g = r.get("truth_gain")
+            lines.append(f"| {', '.join(r['truth']) or 'none'}"
+                         + (" (shipped track)" if r.get("track") else "")
+                         + f" | {', '.join(r['attributed']) or '-'} "
+                         f"({', '.join(w['attributed']) or '-'}) | {', '.join(r['top'])} | "
+                         + ("-" if g is None else f"{g:.0f}") + " | "
+                         + " / ".join("-" if v is None else f"{v:.2f}"
+                                      for v in r["nonlinear"]["null_rms_floor"].values())
+                         + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -1,0 +1,99 @@
+"""Anneal a match again on what the diagnosis compares, before the polish.
+
+The paper's score is not the likelihood of the recording: on the end-to-end cases the
+reference activations themselves score 4.8-19.9 % with the inputs processed out of the
+recording (1.9-6.6 % with the true inputs), no better than the quick matches (2.0-6.4 %), so
+the match settles anywhere in that valley. Measured in the diagnosis's own misfit (video and
+plate, whitened), the polished matches sit at 7.9-21 noise floors rms where the truth,
+polished the same way from the same processed inputs, reaches 1.3-1.7: a local fit from the
+match does not find the truth's basin (docs/diagnosis.md).
+
+`anneal_fit` runs the project's annealer on that misfit, over the activations, the stiffness
+factors and (with the inputs refitted) the 20 input corrections within their prior bound,
+the prior in the misfit: rms = sqrt((|r|^2 + |offsets / sigma|^2) / n). The polish then
+starts where it ends.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from highjump.diagnosis import input_nuisance
+from highjump.diagnosis.comparison import variant
+from highjump.diagnosis.which import FACTOR_BOUNDS
+from highjump.effects import EffectSet
+from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
+
+T0_FLOORS = 2.0  # starting temperature, noise floors rms (the match's T0 is 2 score points)
+FAILED_RMS = 1e3
+
+
+@dataclass
+class Annealed:
+    controls: np.ndarray
+    factors: tuple
+    input_offsets: np.ndarray | None
+    rms_before_floor: float
+    rms_after_floor: float
+    evaluations: int
+
+    def as_dict(self) -> dict:
+        return {"rms_before_floor": self.rms_before_floor,
+                "rms_after_floor": self.rms_after_floor, "evaluations": self.evaluations,
+                "factors": list(self.factors)}
+
+
+class ComparisonMisfit:
+    """rms misfit (noise floors) of a parameter vector (activations, factors[, inputs])."""
+
+    def __init__(self, comparison, sim, n_controls: int, inputs: bool):
+        self.comparison, self.sim, self.n_act = comparison, sim, n_controls
+        self.sigma = comparison.input_sigma if inputs else None
+        if inputs and self.sigma is None:
+            raise ValueError("the comparison has no input sigma to refit the inputs by")
+        self.recorded = comparison.recorded_vector()
+        self.bias = comparison.bias if comparison.bias is not None else 0.0
+
+    def __call__(self, theta: np.ndarray) -> float:
+        n_sim = self.n_act + 3
+        offsets = theta[n_sim:] if self.sigma is not None else None
+        s = variant(self.sim, tuple(theta[self.n_act:n_sim]), EffectSet(), offsets)
+        v = self.comparison.vector(s, s.feasible_controls(theta[:self.n_act]))
+        if v is None:
+            return FAILED_RMS
+        r = self.recorded - (v + self.bias)
+        prior = 0.0 if offsets is None else float(np.sum((offsets / self.sigma) ** 2))
+        return math.sqrt((float(r @ r) + prior) / len(r))
+
+
+def anneal_fit(comparison, sim, controls, factors, evaluations: int, inputs: bool = False,
+               seed: int = 0, progress: bool = False) -> Annealed:
+    """Anneal (the quick schedule, capped at `evaluations`) from (controls, factors) on the
+    comparison's misfit; never returns worse than the start."""
+    from highjump.optimise.annealing import anneal
+    from highjump.optimise.settings import BUDGETS
+
+    controls = sim.feasible_controls(np.asarray(controls, dtype=float))
+    f = ComparisonMisfit(comparison, sim, len(controls), inputs)
+    lo = np.concatenate([LOWER_BOUNDS, np.full(len(factors), FACTOR_BOUNDS[0])])
+    hi = np.concatenate([UPPER_BOUNDS, np.full(len(factors), FACTOR_BOUNDS[1])])
+    theta0 = np.clip(np.concatenate([controls, factors]), lo, hi)
+    if inputs:
+        reach = input_nuisance.PRIOR_BOUND * f.sigma
+        lo, hi = np.concatenate([lo, -reach]), np.concatenate([hi, reach])
+        theta0 = np.concatenate([theta0, np.zeros(len(reach))])
+    start = f(theta0)
+    settings = BUDGETS["quick"].settings(len(theta0), T0_FLOORS, maxevl=int(evaluations))
+    result = anneal(lambda th: -f(th), theta0, lo, hi, settings, seed=seed, progress=progress,
+                    handle_sigint=False, tag="diagnosis: anneal on the compared channels",
+                    show_best=lambda v: f"{-v:.2f} floors rms")
+    best, rms = np.asarray(result.x, dtype=float), -float(result.f)
+    if not rms < start:
+        best, rms = theta0, start
+    n_sim = len(controls) + len(factors)
+    return Annealed(sim.feasible_controls(best[:len(controls)]),
+                    tuple(float(v) for v in best[len(controls):n_sim]),
+                    best[n_sim:].copy() if inputs else None, start, rms, int(result.nfev))
