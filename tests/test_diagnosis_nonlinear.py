@@ -45,8 +45,6 @@ def test_the_true_effects_refit_recovers_its_recording_and_the_null_cannot(
     assert truth["ok"] and truth["steps"] >= 1
     assert truth["misfit"] < 0.05 * truth["misfit_start"]
     assert null["misfit"] > 10.0 * truth["misfit"]
-    # a refit never ends above where it started
-    assert null["misfit"] <= null["misfit_start"]
 
 
 def test_the_gains_rank_the_true_effect_first(lin, recorded_with_effect, monkeypatch):
@@ -63,10 +61,12 @@ def test_a_candidate_must_lower_every_trials_misfit_and_beat_its_threshold():
     result = {"candidates": {
         "a": {"gain": 90.0, "per_trial": {"main": 100.0, "fast": -10.0}},
         "b": {"gain": 40.0, "per_trial": {"main": 20.0, "fast": 20.0}},
-        "c": {"gain": 8.0, "per_trial": {"main": 4.0, "fast": 4.0}}}}
-    out = nonlinear.attribute(result, {"a": 10.0, "b": 10.0, "c": 10.0})
+        "c": {"gain": 8.0, "per_trial": {"main": 4.0, "fast": 4.0}},
+        "failed": {"gain": None, "per_trial": {"main": None, "fast": None}}}}
+    out = nonlinear.attribute(result, {"a": 10.0, "b": 10.0, "c": 10.0, "failed": 10.0})
     assert out["attributed"] == ["b"]
-    assert [r["passes"] for r in out["ranking"]] == [False, True, False]
+    assert [r["candidate"] for r in out["ranking"]] == ["a", "b", "c", "failed"]
+    assert [r["passes"] for r in out["ranking"]] == [False, True, False, False]
     assert nonlinear.attribute(result, {"a": 10.0, "b": 50.0, "c": 10.0})["attributed"] == []
 
 

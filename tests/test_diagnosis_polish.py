@@ -147,3 +147,51 @@ def test_refit_options_round_trip_and_refuse_bad_values():
         RefitOptions(polish=-1)
     with pytest.raises(ValueError, match="anneal = 2.5"):
         RefitOptions(anneal=2.5)
+
+
+class _ProcessedTouchdownSim(_Sim):
+    """The processed touchdown (no offsets) bounds the first initial level; the refitted
+    touchdown (any offsets) does not: feasibility depends on the inputs."""
+
+    def feasible_controls(self, x):
+        x = np.array(x, dtype=float)
+        if self.offsets is None:
+            x[0] = min(x[0], LOWER_BOUNDS[0])
+        return x
+
+
+def test_polished_controls_are_feasible_for_the_polished_inputs(monkeypatch):
+    """The polish evaluates each point with the touchdown its inputs give; the controls it
+    returns must be those (measured before the fix: 7.9 floors rms in the polish, 134 at the
+    returned point, the initial levels clipped for the processed touchdown)."""
+    from highjump.diagnosis import input_nuisance as TN
+
+    monkeypatch.setattr(P, "variant",
+                        lambda sim, f, e, o=None: _ProcessedTouchdownSim(f, o))
+    A, truth, start = _problem(4)
+    n_td = TN.N_PARAMETERS
+    B = np.random.default_rng(5).normal(size=(A.shape[0], n_td))
+    comp = _Linear(A, A @ truth, B)
+    comp.input_sigma = np.full(n_td, 1.0)
+    out = P.polish(comp, _ProcessedTouchdownSim(), start[:55], tuple(start[55:]),
+                   max_evaluations=20, inputs=True)
+    fitted = _ProcessedTouchdownSim(out.factors, out.input_offsets)
+    r = comp.recorded_vector() - comp.vector(fitted, fitted.feasible_controls(out.controls))
+    assert out.controls[0] > LOWER_BOUNDS[0]  # not clipped by the processed touchdown
+    assert np.sqrt(r @ r / len(r)) == pytest.approx(out.rms_after_floor, rel=1e-9)
+
+
+def test_the_polish_starts_at_the_given_input_offsets(monkeypatch):
+    from highjump.diagnosis import input_nuisance as TN
+
+    monkeypatch.setattr(P, "variant", lambda sim, f, e, o=None: _Sim(f, o))
+    A, truth, start = _problem(6)
+    n_td = TN.N_PARAMETERS
+    B = np.random.default_rng(7).normal(size=(A.shape[0], n_td))
+    comp = _Linear(A, A @ truth, B)
+    comp.input_sigma = np.full(n_td, 1.0)
+    offsets = np.linspace(-1.0, 1.0, n_td)
+    out = P.polish(comp, _Sim(), start[:55], tuple(start[55:]), max_evaluations=1,
+                   inputs=True, start_offsets=offsets)
+    r = A @ truth - A @ start - B @ offsets
+    assert out.rms_before_floor == pytest.approx(np.sqrt(r @ r / len(r)), rel=1e-12)

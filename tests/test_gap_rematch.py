@@ -103,7 +103,12 @@ def test_nonlinear_rows_pick_show_and_raise_thresholds_leaving_each_case_out():
     assert [r["attributed"] for r in plain] == [["a"], [], ["b"], ["b"]]
     assert [r["showable"] for r in plain] == [False, False, True, True]
     raised = gr.nonlinear_rows(rows, fitting_noise=True)
-    # row 0: a's threshold 2 x 8 = 16 < 30 stays a false alarm; row 1: 2 x 30 = 60;
-    # row 2: a 15 < 60, b 25 > 2 x 4 = 8; row 3: a fails a trial, b 12 > 8
+    # row 0: a's threshold max(10, 2 x 8) = 16 < 30 stays a false alarm; row 1: 2 x 30 = 60;
+    # row 2: a 15 < 60, b 25 > max(10, 2 x 4); row 3: a fails a trial, b 12 > 10
     assert [r["attributed"] for r in raised] == [["a"], [], ["b"], ["b"]]
     assert raised[2]["showable"] and raised[2]["truth_gain"] == 25.0
+    assert raised[2]["top"] == ["b", "a"]  # ranked by gain over the raised thresholds
+    # a no-effect case whose gain for b is large lifts b's threshold above row 3's 12
+    rows.append(_nl_row([], {"a": 1.0, "b": 9.0}))
+    assert gr.nonlinear_rows(rows, fitting_noise=True)[3]["attributed"] == []
+    assert gr.nonlinear_rows(rows)[3]["attributed"] == ["b"]

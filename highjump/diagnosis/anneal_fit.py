@@ -28,6 +28,7 @@ from highjump.effects import EffectSet
 from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
 
 T0_FLOORS = 2.0  # starting temperature, noise floors rms (the match's T0 is 2 score points)
+MIN_TEMPERATURES = 4
 FAILED_RMS = 1e3
 
 
@@ -41,9 +42,15 @@ class Annealed:
     evaluations: int
 
     def as_dict(self) -> dict:
-        return {"rms_before_floor": self.rms_before_floor,
-                "rms_after_floor": self.rms_after_floor, "evaluations": self.evaluations,
-                "factors": list(self.factors)}
+        """rms with the inputs' prior rows (the annealed objective; the polish reports the
+        recording's rows only)."""
+        out = {"objective_rms_before_floor": self.rms_before_floor,
+               "objective_rms_after_floor": self.rms_after_floor,
+               "evaluations": self.evaluations, "factors": list(self.factors)}
+        if self.input_offsets is not None:
+            out["input_offsets_si"] = dict(zip(input_nuisance.NAMES,
+                                               map(float, self.input_offsets), strict=True))
+        return out
 
 
 class ComparisonMisfit:
@@ -86,7 +93,13 @@ def anneal_fit(comparison, sim, controls, factors, evaluations: int, inputs: boo
         lo, hi = np.concatenate([lo, -reach]), np.concatenate([hi, reach])
         theta0 = np.concatenate([theta0, np.zeros(len(reach))])
     start = f(theta0)
-    settings = BUDGETS["quick"].settings(len(theta0), T0_FLOORS, maxevl=int(evaluations))
+    quick = BUDGETS["quick"]
+    # at least MIN_TEMPERATURES temperatures in the budget (quick's NT = 5 needs 1,950
+    # evaluations a temperature for 78 parameters; 25,000 give 12)
+    per_sweep = quick.ns * len(theta0)
+    nt = max(1, min(quick.nt_for(len(theta0)),
+                    int(evaluations) // (per_sweep * MIN_TEMPERATURES)))
+    settings = quick.settings(len(theta0), T0_FLOORS, maxevl=int(evaluations), nt=nt)
     result = anneal(lambda th: -f(th), theta0, lo, hi, settings, seed=seed, progress=progress,
                     handle_sigint=False, tag="diagnosis: anneal on the compared channels",
                     show_best=lambda v: f"{-v:.2f} floors rms")
@@ -94,6 +107,8 @@ def anneal_fit(comparison, sim, controls, factors, evaluations: int, inputs: boo
     if not rms < start:
         best, rms = theta0, start
     n_sim = len(controls) + len(factors)
-    return Annealed(sim.feasible_controls(best[:len(controls)]),
+    offsets = best[n_sim:] if inputs else None
+    fitted = variant(sim, tuple(best[len(controls):n_sim]), EffectSet(), offsets)
+    return Annealed(fitted.feasible_controls(best[:len(controls)]),  # for its own touchdown
                     tuple(float(v) for v in best[len(controls):n_sim]),
                     best[n_sim:].copy() if inputs else None, start, rms, int(result.nfev))

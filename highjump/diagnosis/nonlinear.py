@@ -9,10 +9,12 @@ force-length misfit below three wrong candidates).
 
 Here every candidate E (at its magnitude in `which.candidates`) is simulated in the model and
 the trial's activations, stiffness factors and (with the inputs refitted) touchdown state and
-prescribed-history corrections are refitted to the recording: Gauss-Newton with the
-linearisation's Jacobian (the chord method: one simulation per iteration, no new Jacobian),
-bounded like the match, each step halved until the misfit falls. The null model gets the same
-iterations from the same point. A candidate's gain is the fall of the misfit (noise floors
+prescribed-history corrections are refitted to the recording: Levenberg-Marquardt from the
+linearisation's Jacobian, updated by Broyden's rank-one rule after every run (one simulation
+an iteration, no new finite differences), each parameter within the bounds of
+`which.Linearisation.bounded_refit` (the match's ranges; the inputs within 4 sigma of the
+linearisation's point, no prior term, as there). The null model gets the same budget from the
+same point. A candidate's gain is the fall of the misfit (noise floors
 squared, summed over trials) from the null refit to its own: the same free parameters, the
 same budget, only the effect differs.
 
@@ -82,7 +84,7 @@ def chord_refit(lin, effects: EffectSet, simulations: int = SIMULATIONS) -> dict
         q, tri = np.linalg.qr(J)
         A = np.vstack([tri, np.diag(math.sqrt(damping) * scale)])
         b = np.concatenate([q.T @ r, np.zeros(len(delta))])
-        step = lsq_linear(A, b, bounds=(lo - delta, hi - delta)).x
+        step = lsq_linear(A, b, bounds=(lo - delta, hi - delta), method="bvls").x
         if not np.any(step):
             break
         r_try = misfit_at(lin, effects, delta + step)
@@ -115,10 +117,11 @@ def nonlinear_gains(lin, simulations: int = SIMULATIONS, names=None, progress=No
     "refits"}}}."""
     trials, trial_names = trials_of(lin)
     cands = candidates()
+    names = list(names or lin.signatures)  # those that simulate at every trial's match
     null = {t: chord_refit(lt, EffectSet(), simulations)
             for lt, t in zip(trials, trial_names, strict=True)}
     out = {}
-    for name in names or cands:
+    for name in names:
         effects = EffectSet.from_magnitudes(cands[name])
         refits = {t: chord_refit(lt, effects, simulations)
                   for lt, t in zip(trials, trial_names, strict=True)}
@@ -143,8 +146,9 @@ def attribute(result: dict, thresholds: dict[str, float]) -> dict:
         rows.append({"candidate": name, "gain": gain, "threshold": th,
                      "every_trial_better": every, "passes": every and gain > th,
                      "per_trial": c["per_trial"]})
-    rows.sort(key=lambda r: -math.inf if r["gain"] is None
-              else -r["gain"] / max(r["threshold"], 1e-12))
+    rows.sort(key=lambda r: (r["gain"] is None,  # a failed refit last
+                             0.0 if r["gain"] is None
+                             else -r["gain"] / max(r["threshold"], 1e-12)))
     passing = [r for r in rows if r["passes"]]
     return {"ranking": rows, "attributed": [passing[0]["candidate"]] if passing else []}
 

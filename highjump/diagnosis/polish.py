@@ -139,7 +139,9 @@ def polish(comparison, sim, controls, factors, max_evaluations: int = 12,
         best, r_best = theta0, r_start
     n_rec = len(recorded)
     n = math.sqrt(n_rec)
-    return Polished(sim.feasible_controls(best[:n_act]),
+    # feasible for the polished inputs' touchdown state, as the fit evaluated them (the
+    # processed touchdown's bound clipped other initial levels: 7.9 -> 134 floors rms)
+    return Polished(simulator(best).feasible_controls(best[:n_act]),
                     tuple(float(f) for f in best[n_act:n_sim]),
                     float(np.linalg.norm(r_start[:n_rec]) / n),
                     float(np.linalg.norm(r_best[:n_rec]) / n),

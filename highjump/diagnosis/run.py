@@ -48,6 +48,9 @@ def _linearise(matched, floor_draws: int, seed: int, progress=None,
     if options.anneal:
         from highjump.diagnosis.anneal_fit import anneal_fit
 
+        if progress:
+            progress(f"annealing {_trial_name(matched)} on the compared channels "
+                     f"({options.anneal} evaluations)")
         annealed = anneal_fit(comp, sim, controls, factors, options.anneal, inputs, seed)
         controls, factors, offsets = annealed.controls, annealed.factors, annealed.input_offsets
     if options.polish:
@@ -127,7 +130,7 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
     table = where(matched, draws=12, seed=seed)
     write_where(out_dir, table)
     lin = linearise_trials(matched, others, floor_draws, seed, progress, options)
-    thresholds = which.null_thresholds(lin, null_draws, seed)
+    thresholds = noise_thresholds = which.null_thresholds(lin, null_draws, seed)
     if fitting_noise:
         thresholds = which.raised_thresholds(thresholds, fitting_noise)
     residual = lin.recorded_residual()
@@ -177,8 +180,11 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
     if options.nonlinear:
         from highjump.diagnosis import nonlinear
 
-        out["nonlinear"] = nl = nonlinear.summary(lin, thresholds, options.nonlinear, progress)
-        out["verdict"] += (" Each candidate refitted with the effect in the model: "
+        # the fitting-noise file holds linear gains: the nonlinear test keeps the noise's
+        nl = nonlinear.summary(lin, noise_thresholds, options.nonlinear, progress)
+        out["nonlinear"] = nl
+        out["verdict"] += (" Each candidate refitted with the effect in the model (thresholds "
+                           "from the model's own noisy recordings only): "
                            + (f"{nl['attributed'][0]} lowers every trial's misfit beyond its "
                               "threshold." if nl["attributed"] else
                               "no candidate lowers every trial's misfit beyond its threshold."))

@@ -199,15 +199,15 @@ def nonlinear_rows(rows: list[dict], fitting_noise: bool = False) -> list[dict]:
                     if r["gain"] is not None:
                         worst[r["candidate"]] = max(worst.get(r["candidate"], 0.0), r["gain"])
             th = which.raised_thresholds(th, worst)
-        passing = sorted(((r["gain"] / max(th[n], 1e-12), n) for n, r in ranking.items()
-                          if r["every_trial_better"] and r["gain"] > th[n]), reverse=True)
-        truth_gains = [ranking[t]["gain"] for t in row["truth"] if t in ranking]
-        showable = bool(row["truth"]) and any(
-            g is not None and g > th[t] for t, g in zip(row["truth"], truth_gains,
-                                                        strict=False))
-        out.append({**row, "attributed": [passing[0][1]] if passing else [],
-                    "top": nl["top"], "showable": showable,
-                    "truth_gain": truth_gains[0] if len(truth_gains) == 1 else None})
+        ranked = sorted(((r["gain"] / max(th[n], 1e-12), n) for n, r in ranking.items()
+                         if r["gain"] is not None), reverse=True)
+        passing = [n for _, n in ranked
+                   if ranking[n]["every_trial_better"] and ranking[n]["gain"] > th[n]]
+        truths = [(t, ranking[t]["gain"]) for t in row["truth"] if t in ranking]
+        showable = any(g is not None and g > th[t] for t, g in truths)
+        out.append({**row, "attributed": passing[:1], "top": [n for _, n in ranked[:2]],
+                    "showable": showable,
+                    "truth_gain": truths[0][1] if len(truths) == 1 else None})
     return out
 
 
