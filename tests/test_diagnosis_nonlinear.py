@@ -85,3 +85,10 @@ def test_annealing_on_the_compared_channels_lowers_the_misfit_and_never_worsens_
     assert fit.rms_after_floor < fit.rms_before_floor
     assert misfit(np.concatenate([fit.controls, fit.factors])) == pytest.approx(
         fit.rms_after_floor, rel=1e-9)
+    # the kept simulator (an activation changed after a factor) gives what a fresh one does
+    moved = start.copy()
+    moved[56] *= 1.05
+    misfit(moved)
+    moved[30] = 0.5 * (LOWER_BOUNDS[30] + UPPER_BOUNDS[30])
+    fresh = ComparisonMisfit(lin.comparison, lin.sim, len(lin.controls), inputs=False)
+    assert misfit(moved) == fresh(moved)

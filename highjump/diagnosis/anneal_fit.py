@@ -63,11 +63,22 @@ class ComparisonMisfit:
             raise ValueError("the comparison has no input sigma to refit the inputs by")
         self.recorded = comparison.recorded_vector()
         self.bias = comparison.bias if comparison.bias is not None else 0.0
+        self._last = (None, None)  # (factors and inputs, their simulator)
+
+    def simulator(self, theta: np.ndarray):
+        """The simulator of theta's factors and inputs; the last one is kept, so a trial
+        that changes an activation only reuses it and its stored starts."""
+        key = np.asarray(theta[self.n_act:], dtype=float).tobytes()
+        if self._last[0] != key:
+            n_sim = self.n_act + 3
+            offsets = theta[n_sim:] if self.sigma is not None else None
+            self._last = (key, variant(self.sim, tuple(theta[self.n_act:n_sim]), EffectSet(),
+                                       offsets))
+        return self._last[1]
 
     def __call__(self, theta: np.ndarray) -> float:
-        n_sim = self.n_act + 3
-        offsets = theta[n_sim:] if self.sigma is not None else None
-        s = variant(self.sim, tuple(theta[self.n_act:n_sim]), EffectSet(), offsets)
+        s = self.simulator(theta)
+        offsets = theta[self.n_act + 3:] if self.sigma is not None else None
         v = self.comparison.vector(s, s.feasible_controls(theta[:self.n_act]))
         if v is None:
             return FAILED_RMS
