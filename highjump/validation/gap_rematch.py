@@ -225,6 +225,8 @@ def markdown(out: dict) -> str:
                     else "the video") + ")" if out.get("matches_from") else
                  " with each trial's force plate beside its video, every trial matched on "
                  "both") if out.get("force_plates") else "")
+             + (f", each match annealed again on the compared channels ({out['anneal']} "
+                "evaluations)" if out.get("anneal") else "")
              + (", each match polished on the compared channels first" if out.get("polish")
                 else "")
              + (", the measured inputs (touchdown state, prescribed histories) refitted with "
