@@ -182,16 +182,20 @@ def test_polished_controls_are_feasible_for_the_polished_inputs(monkeypatch):
 
 
 def test_the_polish_starts_at_the_given_input_offsets(monkeypatch):
+    """An annealed start (its own inputs, its initial levels feasible for them) is where the
+    polish starts: not clipped for the processed touchdown."""
     from highjump.diagnosis import input_nuisance as TN
 
-    monkeypatch.setattr(P, "variant", lambda sim, f, e, o=None: _Sim(f, o))
+    monkeypatch.setattr(P, "variant",
+                        lambda sim, f, e, o=None: _ProcessedTouchdownSim(f, o))
     A, truth, start = _problem(6)
+    assert start[0] > LOWER_BOUNDS[0]
     n_td = TN.N_PARAMETERS
     B = np.random.default_rng(7).normal(size=(A.shape[0], n_td))
     comp = _Linear(A, A @ truth, B)
     comp.input_sigma = np.full(n_td, 1.0)
     offsets = np.linspace(-1.0, 1.0, n_td)
-    out = P.polish(comp, _Sim(), start[:55], tuple(start[55:]), max_evaluations=1,
-                   inputs=True, start_offsets=offsets)
+    out = P.polish(comp, _ProcessedTouchdownSim(), start[:55], tuple(start[55:]),
+                   max_evaluations=1, inputs=True, start_offsets=offsets)
     r = A @ truth - A @ start - B @ offsets
     assert out.rms_before_floor == pytest.approx(np.sqrt(r @ r / len(r)), rel=1e-12)

@@ -63,7 +63,10 @@ def polish(comparison, sim, controls, factors, max_evaluations: int = 12,
     measurement sigma, the prior as residual rows offset / sigma;
     highjump.diagnosis.input_nuisance); `start_offsets`: where the inputs start (default
     the processed values)."""
-    controls = sim.feasible_controls(np.asarray(controls, dtype=float))
+    # feasible for the touchdown the start's inputs give (an annealed start has its own)
+    start_sim = sim if start_offsets is None or not inputs else variant(
+        sim, tuple(factors), EffectSet(), np.asarray(start_offsets, dtype=float))
+    controls = start_sim.feasible_controls(np.asarray(controls, dtype=float))
     n_act, n_fac = len(controls), len(factors)
     lo = np.concatenate([LOWER_BOUNDS, np.full(n_fac, FACTOR_BOUNDS[0])])
     hi = np.concatenate([UPPER_BOUNDS, np.full(n_fac, FACTOR_BOUNDS[1])])
