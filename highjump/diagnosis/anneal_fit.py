@@ -4,9 +4,10 @@ The paper's score is not the likelihood of the recording: on the end-to-end case
 reference activations themselves score 4.8-19.9 % with the inputs processed out of the
 recording (1.9-6.6 % with the true inputs), no better than the quick matches (2.0-6.4 %), so
 the match settles anywhere in that valley. Measured in the diagnosis's own misfit (video and
-plate, whitened), the polished matches sit at 7.9-21 noise floors rms where the truth,
-polished the same way from the same processed inputs, reaches 1.3-1.7: a local fit from the
-match does not find the truth's basin (docs/diagnosis.md).
+plate, whitened), the polished matches sit at 3.3-46.9 noise floors rms (median 10.1) where
+the truth, polished the same way from the same processed inputs, reaches 1.3-1.7: a local fit
+from the match does not find the truth's basin (docs/diagnosis.md). Measured with 20,000
+evaluations (cases 0 and 5): polished 2.3-6.8 floors after it against 3.3-21.1 without.
 
 `anneal_fit` runs the project's annealer on that misfit, over the activations, the stiffness
 factors and (with the inputs refitted) the 20 input corrections within their prior bound,
@@ -23,9 +24,8 @@ import numpy as np
 
 from highjump.diagnosis import input_nuisance
 from highjump.diagnosis.comparison import variant
-from highjump.diagnosis.which import FACTOR_BOUNDS
+from highjump.diagnosis.which import parameter_box
 from highjump.effects import EffectSet
-from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
 
 T0_FLOORS = 2.0  # starting temperature, noise floors rms (the match's T0 is 2 score points)
 MIN_TEMPERATURES = 4
@@ -61,8 +61,6 @@ class ComparisonMisfit:
         self.sigma = comparison.input_sigma if inputs else None
         if inputs and self.sigma is None:
             raise ValueError("the comparison has no input sigma to refit the inputs by")
-        self.recorded = comparison.recorded_vector()
-        self.bias = comparison.bias if comparison.bias is not None else 0.0
         self._last = (None, None)  # (factors and inputs, their simulator)
 
     def simulator(self, theta: np.ndarray):
@@ -79,10 +77,9 @@ class ComparisonMisfit:
     def __call__(self, theta: np.ndarray) -> float:
         s = self.simulator(theta)
         offsets = theta[self.n_act + 3:] if self.sigma is not None else None
-        v = self.comparison.vector(s, s.feasible_controls(theta[:self.n_act]))
-        if v is None:
+        r = self.comparison.residual(s, theta[:self.n_act])
+        if r is None:
             return FAILED_RMS
-        r = self.recorded - (v + self.bias)
         prior = 0.0 if offsets is None else float(np.sum((offsets / self.sigma) ** 2))
         return math.sqrt((float(r @ r) + prior) / len(r))
 
@@ -96,13 +93,9 @@ def anneal_fit(comparison, sim, controls, factors, evaluations: int, inputs: boo
 
     controls = sim.feasible_controls(np.asarray(controls, dtype=float))
     f = ComparisonMisfit(comparison, sim, len(controls), inputs)
-    lo = np.concatenate([LOWER_BOUNDS, np.full(len(factors), FACTOR_BOUNDS[0])])
-    hi = np.concatenate([UPPER_BOUNDS, np.full(len(factors), FACTOR_BOUNDS[1])])
-    theta0 = np.clip(np.concatenate([controls, factors]), lo, hi)
-    if inputs:
-        reach = input_nuisance.PRIOR_BOUND * f.sigma
-        lo, hi = np.concatenate([lo, -reach]), np.concatenate([hi, reach])
-        theta0 = np.concatenate([theta0, np.zeros(len(reach))])
+    lo, hi = parameter_box(len(factors), f.sigma)
+    theta0 = np.concatenate([controls, factors, np.zeros(0 if f.sigma is None else len(f.sigma))])
+    theta0 = np.clip(theta0, lo, hi)
     start = f(theta0)
     quick = BUDGETS["quick"]
     # at least MIN_TEMPERATURES temperatures in the budget (quick's NT = 5 needs 1,950

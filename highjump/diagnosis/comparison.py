@@ -154,6 +154,14 @@ class Comparison:
         v = self.whiten(channels(process_like(rec, sim.athlete, self.smoother).at(self.t)))
         return self._with_plate(v, result, None)
 
+    def residual(self, sim, controls) -> np.ndarray | None:
+        """The recording minus the simulation of `controls` (feasible for `sim`'s touchdown)
+        and the processing's bias, whitened; None when the run fails."""
+        v = self.vector(sim, sim.feasible_controls(controls))
+        if v is None:
+            return None
+        return self.recorded_vector() - (v + (self.bias if self.bias is not None else 0.0))
+
     def noisy_vector(self, sim, controls, rng) -> np.ndarray:
         """The simulation as a recording with the recording's digitising noise (and the
         plate's, with a plate)."""

@@ -1,4 +1,4 @@
-"""Each candidate refitted with the effect in the model, iterated to convergence.
+"""Each candidate refitted with the effect in the model, against the null refit.
 
 The linear attribution (highjump.diagnosis.which) compares the residual a refit cannot absorb
 with each candidate's signature at the match: one Gauss-Newton step. End to end the match has
@@ -12,16 +12,21 @@ the trial's activations, stiffness factors and (with the inputs refitted) touchd
 prescribed-history corrections are refitted to the recording: Levenberg-Marquardt from the
 linearisation's Jacobian, updated by Broyden's rank-one rule after every run (one simulation
 an iteration, no new finite differences), each parameter within the bounds of
-`which.Linearisation.bounded_refit` (the match's ranges; the inputs within 4 sigma of the
-linearisation's point, no prior term, as there). The null model gets the same budget from the
-same point. A candidate's gain is the fall of the misfit (noise floors
+`which.Linearisation.change_bounds` (the match's ranges; the inputs within 4 sigma of the
+linearisation's point, no prior term, as in its linear refit). The null model gets the
+same budget from the same point. A candidate's gain is the fall of the misfit (noise floors
 squared, summed over trials) from the null refit to its own: the same free parameters, the
 same budget, only the effect differs.
 
 Attributed (first pick): the candidate with the largest gain relative to its threshold that
 lowers the misfit of *every* trial (an effect of the athlete is in every trial; a noise
-pattern fitted on one is not) and beats the threshold (`which` thresholds, raised by the
-fitting noise of end-to-end no-effect cases where given).
+pattern fitted on one is not) and beats the threshold (`which` thresholds; in the end-to-end
+validation also raised by the no-effect cases' nonlinear gains).
+
+Measured (session 14, the 12 end-to-end cases from quick matches, 30 runs a trial): 1 of 9
+false alarms and nothing named: the true effect added to a match that has absorbed it makes
+every trial worse. It is a test for fits in the recording's basin (highjump.diagnosis.
+anneal_fit), not a way there.
 """
 
 from __future__ import annotations
@@ -31,25 +36,12 @@ import math
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from highjump.diagnosis import input_nuisance
 from highjump.diagnosis.comparison import variant
-from highjump.diagnosis.which import FACTOR_BOUNDS, candidates
+from highjump.diagnosis.which import candidates
 from highjump.effects import EffectSet
-from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
 
 SIMULATIONS = 30      # runs per refit (measured: 12 leave the null and the truth unconverged)
 DAMPING_START = 1e-4  # Levenberg-Marquardt damping, relative to each column's norm squared
-
-
-def _bounds(lin) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of a change of (activations, factors, inputs) about the linearisation's point."""
-    x = np.concatenate([lin.controls, lin.factors])
-    lo = np.concatenate([LOWER_BOUNDS, np.full(len(lin.factors), FACTOR_BOUNDS[0])]) - x
-    hi = np.concatenate([UPPER_BOUNDS, np.full(len(lin.factors), FACTOR_BOUNDS[1])]) - x
-    if lin.input_sigma is not None:
-        reach = input_nuisance.PRIOR_BOUND * lin.input_sigma
-        lo, hi = np.concatenate([lo, -reach]), np.concatenate([hi, reach])
-    return np.minimum(lo, 0.0), np.maximum(hi, 0.0)
 
 
 def misfit_at(lin, effects: EffectSet, delta: np.ndarray) -> np.ndarray | None:
@@ -58,19 +50,15 @@ def misfit_at(lin, effects: EffectSet, delta: np.ndarray) -> np.ndarray | None:
     n_act, n_fac = len(lin.controls), len(lin.factors)
     factors = tuple(float(f) for f in np.asarray(lin.factors) + delta[n_act:n_act + n_fac])
     offsets = delta[n_act + n_fac:] if lin.input_sigma is not None else None
-    sim = variant(lin.sim, factors, effects, offsets)
-    v = lin.comparison.vector(sim, sim.feasible_controls(lin.controls + delta[:n_act]))
-    if v is None:
-        return None
-    bias = lin.comparison.bias if lin.comparison.bias is not None else 0.0
-    return lin.comparison.recorded_vector() - (v + bias)
+    return lin.comparison.residual(variant(lin.sim, factors, effects, offsets),
+                                   lin.controls + delta[:n_act])
 
 
 def chord_refit(lin, effects: EffectSet, simulations: int = SIMULATIONS) -> dict:
     """Refit one trial with `effects` in the model (see the module docstring) in at most
     `simulations` runs: the misfit (|residual|^2, noise floors squared) before and after,
     the steps taken, the factors."""
-    lo, hi = _bounds(lin)
+    lo, hi = lin.change_bounds()
     delta = np.zeros(lin.J.shape[1])
     r = misfit_at(lin, effects, delta)
     if r is None:

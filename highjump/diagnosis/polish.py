@@ -24,7 +24,7 @@ from scipy.optimize import lsq_linear
 
 from highjump.diagnosis import input_nuisance
 from highjump.diagnosis.comparison import variant
-from highjump.diagnosis.which import ACTIVATION_STEP, FACTOR_BOUNDS, FACTOR_STEP, INPUT_STEP
+from highjump.diagnosis.which import ACTIVATION_STEP, FACTOR_STEP, INPUT_STEP, parameter_box
 from highjump.effects import EffectSet
 from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
 
@@ -68,20 +68,15 @@ def polish(comparison, sim, controls, factors, max_evaluations: int = 12,
         sim, tuple(factors), EffectSet(), np.asarray(start_offsets, dtype=float))
     controls = start_sim.feasible_controls(np.asarray(controls, dtype=float))
     n_act, n_fac = len(controls), len(factors)
-    lo = np.concatenate([LOWER_BOUNDS, np.full(n_fac, FACTOR_BOUNDS[0])])
-    hi = np.concatenate([UPPER_BOUNDS, np.full(n_fac, FACTOR_BOUNDS[1])])
-    theta0 = np.clip(np.concatenate([controls, factors]), lo, hi)
     in_sigma = None
     if inputs:
         in_sigma = comparison.input_sigma
         if in_sigma is None:
             raise ValueError("the comparison has no input sigma to refit the inputs by")
-        lo = np.concatenate([lo, -input_nuisance.PRIOR_BOUND * in_sigma])
-        hi = np.concatenate([hi, input_nuisance.PRIOR_BOUND * in_sigma])
-        start = (np.zeros(len(in_sigma)) if start_offsets is None
-                 else np.clip(np.asarray(start_offsets, dtype=float), lo[len(theta0):],
-                              hi[len(theta0):]))
-        theta0 = np.concatenate([theta0, start])
+    lo, hi = parameter_box(n_fac, in_sigma)
+    start = (np.zeros(0 if in_sigma is None else len(in_sigma)) if start_offsets is None
+             or not inputs else np.asarray(start_offsets, dtype=float))
+    theta0 = np.clip(np.concatenate([controls, factors, start]), lo, hi)
     n_sim = n_act + n_fac  # parameters past these are the inputs'
     recorded = comparison.recorded_vector()
     bias = comparison.bias if comparison.bias is not None else 0.0

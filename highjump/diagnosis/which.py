@@ -179,16 +179,30 @@ class Linearisation:
         `effects`, 0..MAX_SCALE), each parameter kept within its bounds."""
         from scipy.optimize import lsq_linear
 
-        x = np.concatenate([self.controls, self.factors])
-        lo = np.concatenate([LOWER_BOUNDS, np.full(len(self.factors), FACTOR_BOUNDS[0])]) - x
-        hi = np.concatenate([UPPER_BOUNDS, np.full(len(self.factors), FACTOR_BOUNDS[1])]) - x
-        if self.input_sigma is not None:  # about the inputs the refit starts from
-            reach = input_nuisance.PRIOR_BOUND * self.input_sigma
-            lo, hi = np.concatenate([lo, -reach]), np.concatenate([hi, reach])
+        lo, hi = self.change_bounds()
         A = np.column_stack([self.J] + [self.signatures[n] for n in effects])
-        lo = np.concatenate([np.minimum(lo, 0.0), np.zeros(len(effects))])
-        hi = np.concatenate([np.maximum(hi, 0.0), np.full(len(effects), MAX_SCALE)])
+        lo = np.concatenate([lo, np.zeros(len(effects))])
+        hi = np.concatenate([hi, np.full(len(effects), MAX_SCALE)])
         return lsq_linear(A, residual, bounds=(lo, hi)).x
+
+    def change_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of a change of J's parameters from this point: the match's ranges (the
+        inputs within PRIOR_BOUND sigma of where the refit starts), never excluding 0."""
+        lo, hi = parameter_box(len(self.factors), self.input_sigma)
+        x = np.concatenate([self.controls, self.factors,
+                            np.zeros(0 if self.input_sigma is None else len(self.input_sigma))])
+        return np.minimum(lo - x, 0.0), np.maximum(hi - x, 0.0)
+
+
+def parameter_box(n_factors: int, input_sigma=None) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of a refit's parameters: the 55 activations, the stiffness factors and,
+    with `input_sigma`, the input offsets within PRIOR_BOUND of their sigma."""
+    lo = np.concatenate([LOWER_BOUNDS, np.full(n_factors, FACTOR_BOUNDS[0])])
+    hi = np.concatenate([UPPER_BOUNDS, np.full(n_factors, FACTOR_BOUNDS[1])])
+    if input_sigma is not None:
+        reach = input_nuisance.PRIOR_BOUND * np.asarray(input_sigma, dtype=float)
+        lo, hi = np.concatenate([lo, -reach]), np.concatenate([hi, reach])
+    return lo, hi
 
 
 def gains(lin: Linearisation, residual: np.ndarray) -> dict[str, dict]:

@@ -140,15 +140,26 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
     return out
 
 
-def fitting_noise_gains(rows: list[dict], skip: int | None = None) -> dict[str, float]:
-    """Each candidate's largest gain on the end-to-end no-effect cases (row `skip` left out):
-    what a match's own fitting error gives, beyond the recording's noise."""
+def _linear_gains(row: dict) -> dict[str, float]:
+    return {name: c["gain"] for name, c in row["candidates"].items()}
+
+
+def _nonlinear_gains(row: dict) -> dict[str, float]:
+    return {r["candidate"]: r["gain"] for r in row["nonlinear"]["ranking"]
+            if r["gain"] is not None}
+
+
+def fitting_noise_gains(rows: list[dict], skip: int | None = None,
+                        gains=_linear_gains) -> dict[str, float]:
+    """Each candidate's largest gain (`gains` of a row: the linear attribution's by default)
+    on the end-to-end no-effect cases (row `skip` left out): what a match's own fitting error
+    gives, beyond the recording's noise."""
     worst: dict[str, float] = {}
     for k, row in enumerate(rows):
         if row["truth"] or k == skip:
             continue
-        for name, c in row["candidates"].items():
-            worst[name] = max(worst.get(name, 0.0), c["gain"])
+        for name, g in gains(row).items():
+            worst[name] = max(worst.get(name, 0.0), g)
     return worst
 
 
@@ -191,14 +202,8 @@ def nonlinear_rows(rows: list[dict], fitting_noise: bool = False) -> list[dict]:
         ranking = {r["candidate"]: r for r in nl["ranking"]}
         th = {n: r["threshold"] for n, r in ranking.items()}
         if fitting_noise:
-            worst: dict[str, float] = {}
-            for j, other in enumerate(rows):
-                if other["truth"] or j == k:
-                    continue
-                for r in other["nonlinear"]["ranking"]:
-                    if r["gain"] is not None:
-                        worst[r["candidate"]] = max(worst.get(r["candidate"], 0.0), r["gain"])
-            th = which.raised_thresholds(th, worst)
+            th = which.raised_thresholds(
+                th, fitting_noise_gains(rows, skip=k, gains=_nonlinear_gains))
         ranked = sorted(((r["gain"] / max(th[n], 1e-12), n) for n, r in ranking.items()
                          if r["gain"] is not None), reverse=True)
         passing = [n for _, n in ranked
