@@ -8,6 +8,10 @@ RUN_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh)
 # FORCE_LIMIT=<body weights>: the optimisations also penalise a peak vertical ground force
 # above it (highjump optimise --force-limit-bw; not in the paper)
 OPT_FLAGS = $(if $(FORCE_LIMIT),--force-limit-bw $(FORCE_LIMIT))
+# Opt 1-3 in the studies: the main run and the two repeats as one-core tasks on a local Dask
+# cluster (the same results; with the reuse of stored starts one annealing run on one core is
+# as fast as on two threads, README, Speed); SIDE= runs them one after another
+SIDE ?= --side-by-side 2
 
 .PHONY: setup derive simulate recording match match-trials tables study study-standard restarts rotation-cost test lint bench convergence figures clean diagnose gap-validate
 
@@ -38,21 +42,22 @@ optimise-%: $(STAMP)
 tables: $(STAMP)
 	$(VENV)/bin/highjump report
 
-# the main job: match, the four optimisations and the report (about 15 min on 2 cores)
+# the main job: match, the four optimisations and the report (about 6 min on 2 cores)
 study: $(STAMP)
 	$(VENV)/bin/highjump match --budget quick $(RUN_FLAGS)
-	$(VENV)/bin/highjump optimise 1 --budget quick --repeat-evaluations 8000 $(RUN_FLAGS) $(OPT_FLAGS)
-	$(VENV)/bin/highjump optimise 2 --budget quick --repeat-evaluations 8000 $(RUN_FLAGS) $(OPT_FLAGS)
-	$(VENV)/bin/highjump optimise 3 --budget quick --repeat-evaluations 8000 $(RUN_FLAGS) $(OPT_FLAGS)
+	$(VENV)/bin/highjump optimise 1 --budget quick --repeat-evaluations 8000 $(SIDE) $(RUN_FLAGS) $(OPT_FLAGS)
+	$(VENV)/bin/highjump optimise 2 --budget quick --repeat-evaluations 8000 $(SIDE) $(RUN_FLAGS) $(OPT_FLAGS)
+	$(VENV)/bin/highjump optimise 3 --budget quick --repeat-evaluations 8000 $(SIDE) $(RUN_FLAGS) $(OPT_FLAGS)
 	$(VENV)/bin/highjump optimise 4 --budget quick --repeat-evaluations 3000 $(RUN_FLAGS) $(OPT_FLAGS)
 	$(VENV)/bin/highjump report
 
-# the same chain at the standard budget into results_standard/ (about 80 min on 2 cores)
+# the same chain at the standard budget into results_standard/ (about 33 min on 2 cores)
 STD = results_standard
 study-standard: $(STAMP)
 	$(VENV)/bin/highjump match --budget standard --out $(STD)/match $(RUN_FLAGS)
 	for n in 1 2 3; do $(VENV)/bin/highjump optimise $$n --budget standard --results $(STD) \
-	    --match $(STD)/match/summary.json --repeat-evaluations 20000 $(RUN_FLAGS) $(OPT_FLAGS) || exit 1; done
+	    --match $(STD)/match/summary.json --repeat-evaluations 20000 $(SIDE) $(RUN_FLAGS) \
+	    $(OPT_FLAGS) || exit 1; done
 	$(VENV)/bin/highjump optimise 4 --budget standard --results $(STD) \
 	    --match $(STD)/match/summary.json --repeat-evaluations 8000 $(RUN_FLAGS) $(OPT_FLAGS)
 	$(VENV)/bin/highjump report --results $(STD)
@@ -77,9 +82,13 @@ rotation-cost: $(STAMP)
 REC = highjump/data/recordings
 TRIALS ?= $(wildcard results/match_fast/summary.json results/match_slow/summary.json)
 TRIAL_FLAGS = $(foreach t,$(TRIALS),--trial-match $(t))
+# the two trials side by side, one process each
 match-trials: $(STAMP)
-	$(VENV)/bin/highjump match --recording $(REC)/trial_fast.csv --budget quick --out results/match_fast $(RUN_FLAGS)
-	$(VENV)/bin/highjump match --recording $(REC)/trial_slow.csv --budget quick --out results/match_slow $(RUN_FLAGS)
+	$(MAKE) -j2 match-trial-fast match-trial-slow
+
+match-trial-%: $(STAMP)
+	$(VENV)/bin/highjump match --recording $(REC)/trial_$*.csv --budget quick --out results/match_$* \
+	    --no-progress $(RUN_FLAGS)
 
 diagnose: $(STAMP)
 	$(VENV)/bin/highjump diagnose --match $(or $(MATCH),results/match/summary.json) $(TRIAL_FLAGS)

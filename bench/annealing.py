@@ -1,5 +1,6 @@
 """Annealing evaluations per second inside a study, with and without the reuse of stored
-starts (highjump.runtime.prefix_cache).
+starts (highjump.runtime.prefix_cache), and how the annealer is best spread over the cores:
+one run on one thread or process against its speculative pairs on two (the match, Opt 1, Opt 4).
 
 The annealer runs as a study's restart does (T0 2 mm, the standard schedule, two Numba
 threads) from the benchmark subject's controls, for a fixed number of evaluations; the runs
@@ -14,6 +15,7 @@ import time
 import numpy as np
 
 EVALUATIONS = {1: 2000, 4: 400}
+MATCH_EVALUATIONS = 3000
 
 
 def _run(subject, kind: int, evaluations: int, reuse: bool) -> tuple[float, float, tuple]:
@@ -57,4 +59,69 @@ def measure(subject, repeats: int) -> dict:
         out[f"{key}_evaluations_per_s"] = float(np.median(on))
         out[f"{key}_reuse_speedup"] = float(np.median(ratios))
         out[f"{key}_reused_share_of_steps"] = float(np.median(shares))
+    return out
+
+
+def _study_rate(subject, kind: int, evaluations: int, threads: int) -> tuple[float, tuple]:
+    """(evaluations per second, (best objective, best point)) of the annealer with reuse on
+    `threads`."""
+    from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
+    from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
+    from highjump.studies.objectives import study_evaluator
+
+    evaluator = study_evaluator(subject.matched(reuse=True), kind, threads)
+    evaluator.evaluate_batch(np.array([subject.controls] * threads))  # compiled
+    opt = optimiser_named("anneal").cls.for_budget(
+        subject.controls, LOWER_BOUNDS, UPPER_BOUNDS, BUDGETS["standard"], seed=7,
+        objective_scale=0.002, maxevl=evaluations)
+    start = time.perf_counter()
+    result = run_optimiser(opt, evaluator, progress=False)
+    return result.nfev / (time.perf_counter() - start), (result.f, result.x.tolist())
+
+
+def _match_rate(workers: int, evaluations: int) -> tuple[float, tuple]:
+    """(evaluations per second, (best objective, best point)) of the shipped recording's
+    match annealing (the standard schedule, capped) on one process or a pool of `workers`."""
+    from highjump.match.objective import LOWER, UPPER, MatchObjective
+    from highjump.match.run import DEFAULT_RECORDING, T0, start_point
+    from highjump.optimise import BUDGETS, PoolEvaluator, SerialEvaluator, anneal
+
+    objective = MatchObjective(DEFAULT_RECORDING)
+    x0 = start_point()
+    objective(x0)  # compiled, built
+    evaluator = PoolEvaluator(objective, workers) if workers > 1 else SerialEvaluator(objective)
+    try:
+        evaluator.evaluate_batch(np.array([x0] * workers))  # the workers built
+        settings = BUDGETS["standard"].settings(len(x0), T0, maxevl=evaluations)
+        start = time.perf_counter()
+        result = anneal(evaluator, x0, LOWER, UPPER, settings, seed=0, progress=False)
+        return result.nfev / (time.perf_counter() - start), (result.f, result.x.tolist())
+    finally:
+        close = getattr(evaluator, "close", None)
+        if close:
+            close()
+
+
+def layout(subject, repeats: int) -> dict:
+    """One annealing run on one thread (process) against the same run's speculative pairs on
+    two, paired (alternating order); both must end at the same point."""
+    cases = {"match": lambda n: _match_rate(n, MATCH_EVALUATIONS)}
+    for kind, n in EVALUATIONS.items():
+        cases[f"opt{kind}"] = lambda threads, kind=kind, n=n: _study_rate(subject, kind, n,
+                                                                         threads)
+    out = {}
+    for name, run in cases.items():
+        one, two, ratios = [], [], []
+        for k in range(max(1, min(repeats, 3))):
+            first, second = (1, 2) if k % 2 == 0 else (2, 1)
+            res = {first: run(first), second: run(second)}
+            if res[1][1] != res[2][1]:
+                raise AssertionError(f"{name}: the annealer on 1 and 2 workers ended at "
+                                     f"different points ({res[1][1]!r}, {res[2][1]!r})")
+            one.append(res[1][0])
+            two.append(res[2][0])
+            ratios.append(res[2][0] / res[1][0])
+        out[f"{name}_annealing_one_worker_per_s"] = float(np.median(one))
+        out[f"{name}_annealing_two_workers_per_s"] = float(np.median(two))
+        out[f"{name}_annealing_two_over_one"] = float(np.median(ratios))
     return out

@@ -49,6 +49,16 @@ def markdown(fig: dict) -> str:
                              f"{_f(t[f'{a}_evaluations_per_s'])} (x"
                              f"{t[f'{a}_reuse_speedup']:.2f} paired; "
                              f"{t[f'{a}_reused_share_of_steps']:.0%} of steps reused)"))
+        for name, label, workers in (
+                ("match", "the match (standard schedule)", "1 / 2 processes"),
+                ("opt1", "Opt 1", "1 / 2 threads"), ("opt4", "Opt 4", "1 / 2 threads")):
+            a = f"{name}_annealing"
+            if f"{a}_two_over_one" in t:
+                rows.append((f"{label} annealing with reuse, evaluations per second, "
+                             f"{workers} (the same run)",
+                             f"{_f(t[f'{a}_one_worker_per_s'])} / "
+                             f"{_f(t[f'{a}_two_workers_per_s'])} (x"
+                             f"{t[f'{a}_two_over_one']:.2f} paired)"))
     s = fig.get("startup")
     if s:
         rows += [("make derive (full / rigid)",

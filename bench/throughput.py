@@ -61,6 +61,7 @@ def measure(subject, repeats: int) -> dict:
     fig["by_step"] = by_step(subject, X[:8], repeats)
     fig.update(objective_rates(subject, repeats))
     fig.update(annealing.measure(subject, repeats))
+    fig.update(annealing.layout(subject, repeats))
     return fig
 
 

@@ -81,11 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     mat.add_argument("--recording", type=Path, default=DEFAULT_RECORDING,
                      help="recorded trial, CSV or C3D (default: the SYNTHETIC main trial)")
     mat.add_argument("--budget", choices=("quick", "standard", "paper"), default="quick",
-                     help="annealing schedule: quick (minutes), standard (about 17 min), paper "
-                     "(Corana's suggested schedule, hours)")
+                     help="annealing schedule: quick (about a minute), standard (about 8 min), "
+                     "paper (Corana's suggested schedule, hours)")
     mat.add_argument("--seed", type=int, default=0, help="random seed of the annealer")
-    mat.add_argument("--workers", type=int, default=2,
-                     help="processes evaluating trial points side by side")
+    mat.add_argument("--workers", type=int, default=1,
+                     help="processes evaluating the annealer's trial points side by side "
+                     "(default 1: the same result, and with the reuse of stored starts one "
+                     "process is about 1.7x faster than two; README, Speed)")
     mat.add_argument("--start", type=Path, help="activation file to start from")
     mat.add_argument("--force-plate", nargs="?", const="beside", metavar="CSV",
                      help="match the trial's force plate too: its low-passed ground force "

@@ -65,3 +65,19 @@ def test_input_errors_truth_fits_once_given_the_true_inputs(tmp_path):
     rms = [rows[r]["all"] for r in ie.ROWS]
     assert rms[0] > 2 * rms[1] > 2 * rms[2] and rms[3] < rms[2]
     assert rows[ie.ROWS[3]]["video"] < 1.2
+
+
+def test_annealing_layout_pairs_one_worker_against_two(monkeypatch):
+    """bench.annealing.layout: each pair must end at the same point (the annealer's
+    speculative batches do not change the run), and the figures are positive rates."""
+    from bench import annealing
+    from bench.subject import load_subject
+
+    monkeypatch.setattr(annealing, "MATCH_EVALUATIONS", 60)
+    monkeypatch.setattr(annealing, "EVALUATIONS", {1: 60, 4: 20})
+    out = annealing.layout(load_subject(), repeats=1)
+    for name in ("match", "opt1", "opt4"):
+        one = out[f"{name}_annealing_one_worker_per_s"]
+        two = out[f"{name}_annealing_two_workers_per_s"]
+        assert one > 0 and two > 0
+        assert out[f"{name}_annealing_two_over_one"] == two / one

@@ -51,7 +51,7 @@ def test_objective_pickles_without_its_simulator():
 
 def test_quick_match_reaches_the_papers_quality(tmp_path):
     """Issue goal: RMS score <= 7.8 % and peak height within 0.03 m of the recording's."""
-    summary = run_match(out_dir=tmp_path, budget="quick", seed=0, workers=2, progress=False)
+    summary = run_match(out_dir=tmp_path, budget="quick", seed=0, progress=False)
     assert summary["score_pct"] <= 7.8
     assert abs(summary["peak_height_m"] - summary["recorded_peak_height_m"]) <= 0.03
     assert summary["synthetic_recording"] is True
@@ -101,3 +101,15 @@ def test_a_match_with_an_effect_is_rebuilt_with_it(tmp_path):
     assert abs(plain.simulator.run(x).peak_height_m - summary["peak_height_m"]) > 1e-3
     with pytest.raises(ValueError, match="has effects added"):
         _linearise(model, 2, 0)
+
+
+def test_match_on_a_pool_of_two_equals_one_process(tmp_path):
+    """The default changed from two processes to one: the annealer's speculative batches
+    make both the same run, to the last bit."""
+    kw = dict(budget="standard", seed=3, progress=False, evaluations=300)
+    one = run_match(out_dir=tmp_path / "one", workers=1, **kw)
+    two = run_match(out_dir=tmp_path / "two", workers=2, **kw)
+    assert one["evaluations"] == two["evaluations"] == 300
+    assert one["score_pct"] == two["score_pct"]
+    assert one["parameters"] == two["parameters"]
+    assert two["wasted_speculative_evaluations"] > 0 == one["wasted_speculative_evaluations"]

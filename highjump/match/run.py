@@ -37,13 +37,15 @@ def start_point(activations_path=None) -> np.ndarray:
 
 
 def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quick", seed=0,
-              workers=2, resume=False, start=None, progress=True, athlete=None,
+              workers=1, resume=False, start=None, progress=True, athlete=None,
               fresh=False, effects=None, evaluations=None, force_plate=None) -> dict:
     """Anneal the match; refuses to start over on an unfinished checkpoint unless `fresh`.
     `effects` (an EffectSet) are added to the paper's model; the summary names them, so the
     matched model of the studies and the diagnosis is rebuilt with them. `evaluations` caps
     the budget's schedule (tests of the pipeline). `force_plate`: the trial's force plate
-    CSV; its ground force joins the score (highjump.match.score)."""
+    CSV; its ground force joins the score (highjump.match.score). `workers` > 1 evaluates
+    the annealer's speculative trials on a pool of processes: the same result, but with the
+    reuse of stored starts one process is faster (README, Speed) and leaves a core free."""
     out = Path(out_dir)
     refuse_to_overwrite([out / "checkpoint.json"], resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
