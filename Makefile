@@ -10,8 +10,9 @@ RUN_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh)
 OPT_FLAGS = $(if $(FORCE_LIMIT),--force-limit-bw $(FORCE_LIMIT))
 # Opt 1-3 in the studies: the main run and the two repeats as one-core tasks on a local Dask
 # cluster (the same results; with the reuse of stored starts one annealing run on one core is
-# as fast as on two threads, README, Speed); SIDE= runs them one after another
-SIDE ?= --side-by-side 2
+# as fast as on two threads, README, Speed); SIDE= runs them one after another,
+# SIDE="--scheduler ADDRESS" on a Dask cluster
+SIDE = --side-by-side 2
 
 .PHONY: setup derive simulate recording match match-trials tables study study-standard restarts rotation-cost test lint bench convergence figures clean diagnose gap-validate
 
@@ -77,7 +78,7 @@ rotation-cost: $(STAMP)
 	$(VENV)/bin/highjump report --results $(or $(RESULTS),results)
 
 # the gap diagnosis of the shipped recording, and its check on withheld-effect recordings;
-# with the other trials matched (make match-trials, about 6 min) both run on all three trials
+# with the other trials matched (make match-trials, about 2 min) both run on all three trials
 # jointly (effects shared, each trial held out); TRIALS= lists other matches by hand
 REC = highjump/data/recordings
 TRIALS ?= $(wildcard results/match_fast/summary.json results/match_slow/summary.json)

@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 EVALUATIONS = {1: 2000, 4: 400}
-MATCH_EVALUATIONS = 3000
+LAYOUT_EVALUATIONS = {1: 3000, 4: 600}  # layout(): one worker against two
+MATCH_EVALUATIONS = 3000  # layout()'s match: the shipped main recording, the starting guess
 
 
 def _run(subject, kind: int, evaluations: int, reuse: bool) -> tuple[float, float, tuple]:
@@ -106,7 +107,7 @@ def layout(subject, repeats: int) -> dict:
     """One annealing run on one thread (process) against the same run's speculative pairs on
     two, paired (alternating order); both must end at the same point."""
     cases = {"match": lambda n: _match_rate(n, MATCH_EVALUATIONS)}
-    for kind, n in EVALUATIONS.items():
+    for kind, n in LAYOUT_EVALUATIONS.items():
         cases[f"opt{kind}"] = lambda threads, kind=kind, n=n: _study_rate(subject, kind, n,
                                                                          threads)
     out = {}

@@ -50,7 +50,8 @@ def markdown(fig: dict) -> str:
                              f"{t[f'{a}_reuse_speedup']:.2f} paired; "
                              f"{t[f'{a}_reused_share_of_steps']:.0%} of steps reused)"))
         for name, label, workers in (
-                ("match", "the match (standard schedule)", "1 / 2 processes"),
+                ("match", "the shipped recording's match (standard schedule)",
+                 "1 / 2 processes"),
                 ("opt1", "Opt 1", "1 / 2 threads"), ("opt4", "Opt 4", "1 / 2 threads")):
             a = f"{name}_annealing"
             if f"{a}_two_over_one" in t:

@@ -86,8 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     mat.add_argument("--seed", type=int, default=0, help="random seed of the annealer")
     mat.add_argument("--workers", type=int, default=1,
                      help="processes evaluating the annealer's trial points side by side "
-                     "(default 1: the same result, and with the reuse of stored starts one "
-                     "process is about 1.7x faster than two; README, Speed)")
+                     "(default 1: the same result, and with the reuse of stored starts its "
+                     "annealing is about 1.7x faster on one process than on two; README, "
+                     "Speed)")
     mat.add_argument("--start", type=Path, help="activation file to start from")
     mat.add_argument("--force-plate", nargs="?", const="beside", metavar="CSV",
                      help="match the trial's force plate too: its low-passed ground force "

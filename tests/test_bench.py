@@ -2,6 +2,8 @@
 
 import ast
 
+import pytest
+
 from bench.flops import _Counter, count_generated
 
 
@@ -67,6 +69,7 @@ def test_input_errors_truth_fits_once_given_the_true_inputs(tmp_path):
     assert rows[ie.ROWS[3]]["video"] < 1.2
 
 
+@pytest.mark.multiprocess
 def test_annealing_layout_pairs_one_worker_against_two(monkeypatch):
     """bench.annealing.layout: each pair must end at the same point (the annealer's
     speculative batches do not change the run), and the figures are positive rates."""
@@ -74,7 +77,7 @@ def test_annealing_layout_pairs_one_worker_against_two(monkeypatch):
     from bench.subject import load_subject
 
     monkeypatch.setattr(annealing, "MATCH_EVALUATIONS", 60)
-    monkeypatch.setattr(annealing, "EVALUATIONS", {1: 60, 4: 20})
+    monkeypatch.setattr(annealing, "LAYOUT_EVALUATIONS", {1: 60, 4: 20})
     out = annealing.layout(load_subject(), repeats=1)
     for name in ("match", "opt1", "opt4"):
         one = out[f"{name}_annealing_one_worker_per_s"]

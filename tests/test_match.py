@@ -103,6 +103,7 @@ def test_a_match_with_an_effect_is_rebuilt_with_it(tmp_path):
         _linearise(model, 2, 0)
 
 
+@pytest.mark.multiprocess
 def test_match_on_a_pool_of_two_equals_one_process(tmp_path):
     """The default changed from two processes to one: the annealer's speculative batches
     make both the same run, to the last bit."""
@@ -112,4 +113,5 @@ def test_match_on_a_pool_of_two_equals_one_process(tmp_path):
     assert one["evaluations"] == two["evaluations"] == 300
     assert one["score_pct"] == two["score_pct"]
     assert one["parameters"] == two["parameters"]
-    assert two["wasted_speculative_evaluations"] > 0 == one["wasted_speculative_evaluations"]
+    assert two["wasted_speculative_evaluations"] > 0
+    assert one["wasted_speculative_evaluations"] == 0
