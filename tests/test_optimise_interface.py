@@ -109,11 +109,32 @@ def expected(name: str) -> dict:
     return {k: v for k, v in REFERENCE[name]["reference"].items() if k != "values"}
 
 
+def assert_same_run(got: dict, name: str, want: dict | None = None) -> None:
+    """Bit for bit for the annealer. CMA-ES (pycma) goes through numpy's OpenBLAS, whose
+    kernels are chosen for the CPU: the fixture was made on an Intel Xeon with AVX-512 and
+    on another CPU (an AMD EPYC, session 15) the same code differs in the last bits (1e-13
+    relative in the best values, 4e-9 in a study's solution), so there its run must agree in
+    every count and to 1e-6 in every number; the evaluated points' digests are not compared."""
+    want = expected(name) if want is None else want
+    if got == want or REFERENCE[name]["case"]["method"] != "cmaes":
+        assert got == want
+        return
+    assert got.keys() == want.keys()
+    for key, ref in want.items():
+        if key.endswith("sha256"):
+            continue
+        if isinstance(ref, float) or (isinstance(ref, list) and ref
+                                      and isinstance(ref[0], float)):
+            np.testing.assert_allclose(got[key], ref, rtol=1e-6, atol=1e-12, err_msg=key)
+        else:
+            assert got[key] == ref, key
+
+
 @pytest.mark.parametrize("name", CHEAP + STUDY)
 def test_driver_reproduces_the_pre_interface_runs_bit_for_bit(name):
     opt, f = build(name)
     rec = Recorder(f, REFERENCE[name]["case"]["workers"])
-    assert outcome(run_optimiser(opt, rec, progress=False), rec) == expected(name)
+    assert_same_run(outcome(run_optimiser(opt, rec, progress=False), rec), name)
 
 
 @pytest.mark.parametrize("name", ["anneal_rastrigin_batch3", "cmaes_holes_maxevl"])
@@ -123,7 +144,7 @@ def test_old_entry_points_reproduce_the_pre_interface_runs(name):
     args = rec, case["x0"], case["lower"], case["upper"]
     r = (anneal(*args, AnnealSettings(**case["settings"]), progress=False, **case["kw"])
          if case["method"] == "anneal" else cmaes(*args, progress=False, **case["kw"]))
-    assert outcome(r, rec) == expected(name)
+    assert_same_run(outcome(r, rec), name)
 
 
 @pytest.mark.parametrize("name, how", [
@@ -144,7 +165,7 @@ def test_interrupted_after_k_evaluations_and_resumed_is_the_uninterrupted_run(
     second = Recorder(f, workers)
     r = run_optimiser(opt, second, progress=False, resume=ck)
     # the batches both runs completed are the reference's, in order, and so is the result
-    assert outcome(r, first, second) == expected(name)
+    assert_same_run(outcome(r, first, second), name)
     assert json.loads(ck.read_text())["state"]["termination"] == r.termination
 
 
@@ -158,7 +179,7 @@ def test_checkpoints_written_before_the_interface_still_resume(tmp_path, name):
     ref = expected(name)
     for key in ("calls", "points_sha256", "values_sha256"):
         got.pop(key), ref.pop(key)
-    assert got == ref
+    assert_same_run(got, name, ref)
 
 
 @pytest.mark.parametrize("name", ["anneal_rastrigin_batch3", "cmaes_holes_maxevl"])
@@ -175,7 +196,7 @@ def test_a_plain_ask_tell_loop_with_a_json_state_round_trip_is_the_driver_run(na
             opt = (Annealer.from_state(saved, *args, AnnealSettings(**case["settings"]),
                                        **case["kw"]) if case["method"] == "anneal"
                    else CmaEs.from_state(saved, *args, **case["kw"]))
-    assert outcome(opt.result, rec) == expected(name)
+    assert_same_run(outcome(opt.result, rec), name)
 
 
 def test_a_checkpoint_of_one_optimiser_is_refused_by_another(tmp_path):
