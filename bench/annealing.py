@@ -19,15 +19,16 @@ LAYOUT_EVALUATIONS = {1: 3000, 4: 600}  # layout(): one worker against two
 MATCH_EVALUATIONS = 3000  # layout()'s match: the shipped main recording, the starting guess
 
 
-def _run(subject, kind: int, evaluations: int, reuse: bool) -> tuple[float, float, tuple]:
+def _run(subject, kind: int, evaluations: int, reuse: bool,
+         threads: int = 2) -> tuple[float, float, tuple]:
     """(evaluations per second, reused share of steps, (best objective, best point))."""
     from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
     from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
     from highjump.studies.objectives import study_evaluator
 
     model = subject.matched(reuse=reuse)
-    evaluator = study_evaluator(model, kind, 2)
-    evaluator.evaluate_batch(np.array([subject.controls, subject.controls]))  # compiled
+    evaluator = study_evaluator(model, kind, threads)
+    evaluator.evaluate_batch(np.array([subject.controls] * threads))  # compiled
     annealer = optimiser_named("anneal")
     opt = annealer.cls.for_budget(subject.controls, LOWER_BOUNDS, UPPER_BOUNDS,
                                   BUDGETS["standard"], seed=7, objective_scale=0.002,
@@ -63,23 +64,6 @@ def measure(subject, repeats: int) -> dict:
     return out
 
 
-def _study_rate(subject, kind: int, evaluations: int, threads: int) -> tuple[float, tuple]:
-    """(evaluations per second, (best objective, best point)) of the annealer with reuse on
-    `threads`."""
-    from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
-    from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
-    from highjump.studies.objectives import study_evaluator
-
-    evaluator = study_evaluator(subject.matched(reuse=True), kind, threads)
-    evaluator.evaluate_batch(np.array([subject.controls] * threads))  # compiled
-    opt = optimiser_named("anneal").cls.for_budget(
-        subject.controls, LOWER_BOUNDS, UPPER_BOUNDS, BUDGETS["standard"], seed=7,
-        objective_scale=0.002, maxevl=evaluations)
-    start = time.perf_counter()
-    result = run_optimiser(opt, evaluator, progress=False)
-    return result.nfev / (time.perf_counter() - start), (result.f, result.x.tolist())
-
-
 def _match_rate(workers: int, evaluations: int) -> tuple[float, tuple]:
     """(evaluations per second, (best objective, best point)) of the shipped recording's
     match annealing (the standard schedule, capped) on one process or a pool of `workers`."""
@@ -108,8 +92,8 @@ def layout(subject, repeats: int) -> dict:
     two, paired (alternating order); both must end at the same point."""
     cases = {"match": lambda n: _match_rate(n, MATCH_EVALUATIONS)}
     for kind, n in LAYOUT_EVALUATIONS.items():
-        cases[f"opt{kind}"] = lambda threads, kind=kind, n=n: _study_rate(subject, kind, n,
-                                                                         threads)
+        cases[f"opt{kind}"] = lambda threads, kind=kind, n=n: _run(
+            subject, kind, n, reuse=True, threads=threads)[::2]  # (rate, end point)
     out = {}
     for name, run in cases.items():
         one, two, ratios = [], [], []
