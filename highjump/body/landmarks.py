@@ -34,32 +34,40 @@ _GEN = {name: i for i, name in enumerate(eom.LANDMARKS)}
 _SEG = {name: i for i, name in enumerate(eom.SEGMENT_ANGLES)}
 
 
-def _unit(angle: float) -> np.ndarray:
-    return np.array([math.cos(angle), math.sin(angle)])
+def _unit(angle: np.ndarray) -> np.ndarray:
+    # math's cos and sin, as before vectorising (numpy's may differ in the last bit)
+    return np.array([(math.cos(a), math.sin(a)) for a in angle]).reshape(len(angle), 2)
 
 
 def landmark_positions(athlete, q, u, r, p) -> np.ndarray:
     """(15, 2) positions in m, LANDMARK_NAMES order, for one model state."""
-    joints = np.zeros(len(eom.LANDMARKS))
-    eom.landmarks(q, u, r, p, joints)
-    phi = np.zeros(len(eom.SEGMENT_ANGLES))
-    eom.segment_angles(q, u, r, p, phi)
+    return landmark_array(athlete, np.atleast_2d(q), np.atleast_2d(u), np.atleast_2d(r), p)[0]
+
+
+def landmark_array(athlete, q, u, r, p) -> np.ndarray:
+    """(m, 15, 2) positions in m, LANDMARK_NAMES order, for m model states (rows of q, u, r)."""
+    m = q.shape[0]
+    joints = np.zeros((m, len(eom.LANDMARKS)))
+    phi = np.zeros((m, len(eom.SEGMENT_ANGLES)))
+    for k in range(m):
+        eom.landmarks(q[k], u[k], r[k], p, joints[k])
+        eom.segment_angles(q[k], u[k], r[k], p, phi[k])
 
     def joint(name):
-        return np.array([joints[_GEN[name + "_x"]], joints[_GEN[name + "_y"]]])
+        return np.stack([joints[:, _GEN[name + "_x"]], joints[:, _GEN[name + "_y"]]], axis=-1)
 
     lm = athlete.landmarks
     foot = athlete.segments["foot"]
-    trunk_axis = _unit(phi[_SEG["phi_trunk"]])
-    forearm_axis = _unit(phi[_SEG["phi_lower_arm"]])
-    shank_down = _unit(phi[_SEG["phi_free_shank"]])  # free-shank frame x: knee -> ankle
-    free_forward = np.array([-shank_down[1], shank_down[0]])  # 90 deg anticlockwise
+    trunk_axis = _unit(phi[:, _SEG["phi_trunk"]])
+    forearm_axis = _unit(phi[:, _SEG["phi_lower_arm"]])
+    shank_down = _unit(phi[:, _SEG["phi_free_shank"]])  # free-shank frame x: knee -> ankle
+    free_forward = np.stack([-shank_down[:, 1], shank_down[:, 0]], axis=-1)  # 90 deg anticlockwise
     free_up = -shank_down
     free_ankle = joint("free_ankle")
     # the heel marker is the heel's posterior edge, behind the contact point the model's
     # generated `heel` is (athlete.contact.heel_contact_forward_m ahead of it)
-    foot_forward = _unit(phi[_SEG["phi_foot"]])
-    foot_up = np.array([-foot_forward[1], foot_forward[0]])
+    foot_forward = _unit(phi[:, _SEG["phi_foot"]])
+    foot_up = np.stack([-foot_forward[:, 1], foot_forward[:, 0]], axis=-1)
     heel_marker = joint("ankle") + foot.heel_x_m * foot_forward + foot.sole_y_m * foot_up
     out = {
         "toe": joint("toe"), "heel": heel_marker, "ankle": joint("ankle"),
@@ -72,4 +80,4 @@ def landmark_positions(athlete, q, u, r, p) -> np.ndarray:
         "free_toe": free_ankle + foot.toe_x_m * free_forward + foot.sole_y_m * free_up,
         "free_heel": free_ankle + foot.heel_x_m * free_forward + foot.sole_y_m * free_up,
     }
-    return np.array([out[name] for name in LANDMARK_NAMES])
+    return np.stack([out[name] for name in LANDMARK_NAMES], axis=1)

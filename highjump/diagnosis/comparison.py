@@ -16,13 +16,19 @@ ground force over the plate's contact, in units of the plate's own floor.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from highjump.body.landmarks import LANDMARK_NAMES
 from highjump.diagnosis import input_nuisance
 from highjump.diagnosis.channels import CHANNELS, channels
-from highjump.diagnosis.like_with_like import process_like, simulated_recording
+from highjump.diagnosis.like_with_like import (
+    process_like,
+    simulated_frames,
+    simulated_recording,
+)
+from highjump.recording.fast_processing import FixedSitesProcessing
 from highjump.recording.fixed_sites import FixedSitesSmoother
 from highjump.runtime.model import CONTACT_FACTOR_SLOTS
 from highjump.runtime.scenario import Scenario
@@ -44,6 +50,8 @@ class Comparison:
     smoother: object | None = None  # FixedSitesSmoother on the frames (None: FITPACK)
     input_sigma: np.ndarray | None = None  # the input_nuisance numbers' spread (SI)
     step_error: np.ndarray | None = None  # |v(h) - v(h/2)|, smoothed, in noise floors
+    _fast: dict = field(default_factory=dict, repr=False)  # FixedSitesProcessing per athlete
+    _recorded: np.ndarray | None = field(default=None, repr=False)  # recorded_vector()
 
     @classmethod
     def build(cls, sim, controls, recorded, processed, draws: int = 40, seed: int = 0,
@@ -102,6 +110,7 @@ class Comparison:
         if decorrelate:
             x = np.array([out.whiten({c: dev[c][k] for c in CHANNELS}) for k in range(draws)])
             out.decorrelate = _inverse_sqrt(_ledoit_wolf(x))
+            out._recorded = None
         return out
 
     def add_step_floor(self, sim, controls, window: int = 5) -> None:
@@ -132,6 +141,7 @@ class Comparison:
             self.plate.bias = self.plate.bias / factor[self.n_video:]
         self.bias = self.bias / factor
         self.step_error = smooth
+        self._recorded = None  # whitened with the old floor
 
     def whiten(self, ch: dict) -> np.ndarray:
         v = np.concatenate([ch[c] / self.floor[c] for c in CHANNELS])
@@ -142,16 +152,38 @@ class Comparison:
         return {c: v[i * n:(i + 1) * n] * self.floor[c] for i, c in enumerate(CHANNELS)}
 
     def recorded_vector(self) -> np.ndarray:
-        v = self.whiten(channels(self.processed.at(self.t)))
-        return v if self.plate is None else np.concatenate([v, self.plate.recorded_vector()])
+        """The recording's whitened channels (computed once: the floor is fixed by then)."""
+        if self._recorded is None:
+            v = self.whiten(channels(self.processed.at(self.t)))
+            self._recorded = (v if self.plate is None
+                              else np.concatenate([v, self.plate.recorded_vector()]))
+        return self._recorded
+
+    def simulated_channels(self, sim, result, controls, noise_sigma_m: float = 0.0,
+                           rng=None) -> dict:
+        """The channels at self.t of a simulation sampled as the recording (with digitising
+        noise if asked) and processed as it was: a complete recording with the recording's
+        known sigma on the shared smoother through FixedSitesProcessing (equal to rounding,
+        several times faster), anything else through `process`."""
+        xy, td, to = simulated_frames(sim, result, controls, self.recorded, self.processed,
+                                      noise_sigma_m, rng)
+        sigma = self.recorded.digitising_noise_sigma_m
+        if (self.smoother is not None and sigma is not None and 0 <= td < to < len(xy)
+                and np.all(np.isfinite(xy))):
+            if id(sim.athlete) not in self._fast:
+                self._fast[id(sim.athlete)] = FixedSitesProcessing(
+                    self.smoother, sim.athlete, LANDMARK_NAMES, self.t)
+            return channels(self._fast[id(sim.athlete)].kinematics(xy, sigma))
+        rec = simulated_recording(sim, result, controls, self.recorded, self.processed,
+                                  noise_sigma_m, rng, frames=(xy, td, to))
+        return channels(process_like(rec, sim.athlete, self.smoother).at(self.t))
 
     def vector(self, sim, controls) -> np.ndarray | None:
         """A simulation's whitened channels (None if it fails)."""
         result = sim.run(controls)
         if not result.ok:
             return None
-        rec = simulated_recording(sim, result, controls, self.recorded, self.processed)
-        v = self.whiten(channels(process_like(rec, sim.athlete, self.smoother).at(self.t)))
+        v = self.whiten(self.simulated_channels(sim, result, controls))
         return self._with_plate(v, result, None)
 
     def residual(self, sim, controls) -> np.ndarray | None:
@@ -167,9 +199,7 @@ class Comparison:
         plate's, with a plate)."""
         result = sim.run(controls)
         sigma = self.recorded.digitising_noise_sigma_m or self.processed.smoothing.sigma_m
-        rec = simulated_recording(sim, result, controls, self.recorded, self.processed,
-                                  sigma, rng)
-        v = self.whiten(channels(process_like(rec, sim.athlete, self.smoother).at(self.t)))
+        v = self.whiten(self.simulated_channels(sim, result, controls, sigma, rng))
         return self._with_plate(v, result, rng)
 
     def _with_plate(self, v, result, rng):

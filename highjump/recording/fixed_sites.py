@@ -15,6 +15,7 @@ criterion asks; this one solves the criterion to rounding (measured in the tests
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.interpolate import BSpline
 
 from highjump.recording.smoothing import DEGREE, SmoothedSeries, data_knots
@@ -48,25 +49,24 @@ class FixedSitesSmoother:
         self.eigenvalues = eig
         self._project = vt                             # y -> z
         self._coefficients = np.linalg.solve(basis, vt.T)  # shrunk z -> spline coefficients
+        self._designs: dict = {}
+
+    def design(self, times, nu: int = 0) -> np.ndarray:
+        """(len(times), n): the fits' nu-th derivatives at `times` are design @ coefficients
+        (extrapolated past the sites as the fitted splines are); remembered per times."""
+        times = np.asarray(times, dtype=float)
+        key = (times.tobytes(), nu)
+        if key not in self._designs:
+            basis = BSpline(self.knots, np.eye(len(self.t)), DEGREE, extrapolate=True)
+            self._designs[key] = basis(times, nu)
+        return self._designs[key]
 
 
     def lam(self, z: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Per column of z, the lam whose residual is s (0: interpolate; inf: the quintic
         polynomial, when s is at least its residual)."""
-        l = self.eigenvalues[:, None]
-
-        def rss(lam):
-            f = lam * l
-            return np.sum((z * f / (1.0 + f)) ** 2, axis=0)
-
-        lo = np.full(z.shape[1], _LOG_LAM[0])
-        hi = np.full(z.shape[1], _LOG_LAM[1])
-        for _ in range(_BISECTIONS):  # rss grows with lam: bisect on log10(lam)
-            mid = 0.5 * (lo + hi)
-            below = rss(10.0 ** mid) < s
-            lo = np.where(below, mid, lo)
-            hi = np.where(below, hi, mid)
-        lam = 10.0 ** (0.5 * (lo + hi))
+        lam = _bisect_log_lam(np.ascontiguousarray(z, dtype=np.float64),
+                              np.ascontiguousarray(s, dtype=np.float64), self.eigenvalues)
         lam[s <= 0.0] = 0.0
         lam[s >= np.sum(z[self.eigenvalues > 0] ** 2, axis=0)] = np.inf
         return lam
@@ -91,3 +91,28 @@ class FixedSitesSmoother:
         return [SmoothedSeries(BSpline(self.knots, c[:, j], DEGREE, extrapolate=True),
                                self.t, np.asarray(y[:, j], dtype=float), float(s[j]))
                 for j in range(c.shape[1])]
+
+
+@njit(cache=True)
+def _bisect_log_lam(z, s, eig):
+    """Bisection on log10(lam) per column: rss(lam) = sum_i (z_i f_i / (1 + f_i))^2 with
+    f_i = lam l_i grows with lam; the sum runs over rows in order, as numpy's does along
+    axis 0, so the result is numpy's to the last bit."""
+    n, k = z.shape
+    out = np.empty(k)
+    for j in range(k):
+        lo, hi = _LOG_LAM
+        for _ in range(_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            lam = 10.0 ** mid
+            rss = 0.0
+            for i in range(n):
+                f = lam * eig[i]
+                e = z[i, j] * f / (1.0 + f)
+                rss += e * e
+            if rss < s[j]:
+                lo = mid
+            else:
+                hi = mid
+        out[j] = 10.0 ** (0.5 * (lo + hi))
+    return out

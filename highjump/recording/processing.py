@@ -148,14 +148,8 @@ class ProcessedTrial:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         pos = {n: self.landmark_position(n, tt) for n in REQUIRED_LANDMARKS}
         vel = {n: self.landmark_position(n, tt, 1) for n in REQUIRED_LANDMARKS}
-        body = body_kinematics(self.athlete, pos, vel)
-        phi = {s: unwrap_near(body.segment_angle_raw_rad[s],
-                              np.interp(tt, self.time_s, self._phi_reference[s]))
-               for s in SEGMENTS}
-        angles, rates = joint_angles_from_segments(phi, body.segment_rate_rad_s,
-                                                   self._joint_offsets)
-        kin = Kinematics(tt, phi, dict(body.segment_rate_rad_s), angles, rates, body.com_m,
-                         body.com_velocity_m_s, -body.h_z_kg_m2_s)
+        kin = kinematics_near(self.athlete, tt, pos, vel, self.time_s, self._phi_reference,
+                              self._joint_offsets)
         return _first(kin) if scalar else kin
 
     def to_degrees(self) -> dict:
@@ -268,6 +262,35 @@ class ProcessedTrial:
         return PrescribedMotion(pieces, tuple(joints), source=source)
 
 
+def frame_kinematics(athlete, t, pos: dict, vel: dict) -> tuple[Kinematics, dict]:
+    """Kinematics at the frames `t` from smoothed landmark positions and velocities, each
+    segment angle unwrapped along the frames (first frame in (-pi, pi]), and each joint
+    angle's branch offset (its mean over the frames in [low, low + 2 pi))."""
+    body = body_kinematics(athlete, pos, vel)
+    phi = {s: np.unwrap(body.segment_angle_raw_rad[s]) for s in SEGMENTS}
+    angles, rates = joint_angles_from_segments(phi, body.segment_rate_rad_s)
+    offsets = {}
+    for j in JOINTS:
+        low = JOINT_BRANCH_LOW_RAD[j]
+        offsets[j] = -TWO_PI * math.floor((float(np.mean(angles[j])) - low) / TWO_PI)
+        angles[j] = angles[j] + offsets[j]
+    return Kinematics(t, phi, dict(body.segment_rate_rad_s), angles, rates, body.com_m,
+                      body.com_velocity_m_s, -body.h_z_kg_m2_s), offsets
+
+
+def kinematics_near(athlete, tt, pos: dict, vel: dict, frame_times, phi_reference: dict,
+                    offsets: dict) -> Kinematics:
+    """Kinematics at times tt, each segment angle on the branch nearest the frames' unwrapped
+    angles there and each joint angle on the frames' branch (frame_kinematics)."""
+    body = body_kinematics(athlete, pos, vel)
+    phi = {s: unwrap_near(body.segment_angle_raw_rad[s],
+                          np.interp(tt, frame_times, phi_reference[s]))
+           for s in SEGMENTS}
+    angles, rates = joint_angles_from_segments(phi, body.segment_rate_rad_s, offsets)
+    return Kinematics(tt, phi, dict(body.segment_rate_rad_s), angles, rates, body.com_m,
+                      body.com_velocity_m_s, -body.h_z_kg_m2_s)
+
+
 def _first(kin: Kinematics) -> Kinematics:
     return Kinematics(
         float(kin.time_s[0]),
@@ -377,22 +400,13 @@ def process(recording, athlete, sigma_m="recording", gcv: str = "pooled", knots:
             splines[key] = fit_quintic(tk, yk, s=s_used[key], knots=knots)
     smoothing = SmoothingInfo(method, float(sigma_m), knots, s_used, n_used, gcv_result)
 
-    # frames: unwrap each segment angle along the frames, first frame in (-pi, pi]
     def spl(n, nu):
         return np.stack([splines[(n, "x")](t, nu), splines[(n, "y")](t, nu)], axis=-1)
 
-    body = body_kinematics(athlete, {n: spl(n, 0) for n in REQUIRED_LANDMARKS},
-                           {n: spl(n, 1) for n in REQUIRED_LANDMARKS})
-    phi = {s: np.unwrap(body.segment_angle_raw_rad[s]) for s in SEGMENTS}
-    angles, rates = joint_angles_from_segments(phi, body.segment_rate_rad_s)
-    offsets = {}
-    for j in JOINTS:
-        low = JOINT_BRANCH_LOW_RAD[j]
-        offsets[j] = -TWO_PI * math.floor((float(np.mean(angles[j])) - low) / TWO_PI)
-        angles[j] = angles[j] + offsets[j]
-    frames = Kinematics(t, phi, dict(body.segment_rate_rad_s), angles, rates, body.com_m,
-                        body.com_velocity_m_s, -body.h_z_kg_m2_s)
-    y_to, vy_to = body.com_m[to, 1], body.com_velocity_m_s[to, 1]
+    frames, offsets = frame_kinematics(athlete, t, {n: spl(n, 0) for n in REQUIRED_LANDMARKS},
+                                       {n: spl(n, 1) for n in REQUIRED_LANDMARKS})
+    phi = frames.segment_angle_rad
+    y_to, vy_to = frames.com_m[to, 1], frames.com_velocity_m_s[to, 1]
     return ProcessedTrial(
         name=str(recording.name), synthetic=bool(getattr(recording, "synthetic", False)),
         time_s=t, touchdown_frame=td, takeoff_frame=to, frames=frames,

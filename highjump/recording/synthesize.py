@@ -71,18 +71,15 @@ def tune_activations(sim, trial: dict, start: np.ndarray, evaluations: int) -> n
 
 def flight_after_takeoff(sim, result, controls, duration_s: float):
     """Integrate the model on in flight from its takeoff state (states every step)."""
-    from highjump.runtime.integrator import rk4_step
+    from highjump.runtime.integrator import rk4_steps
 
     y = result.histories["state"][-1].copy()
     t0 = result.histories["time_s"][-1]
     n = int(round(duration_s / sim.step_s))
     states = np.zeros((n + 1, len(y)))
-    states[0] = y
     aux = np.zeros(sim.hist_aux.shape[1])
-    packed, work, stages = sim.model.packed(), sim.work.arrays(), sim.stages.arrays()
-    for k in range(n):
-        rk4_step(t0 + k * sim.step_s, y, sim.step_s, packed, controls, work, stages, aux)
-        states[k + 1] = y
+    rk4_steps(t0, y, sim.step_s, sim.model.packed(), controls, sim.work.arrays(),
+              sim.stages.arrays(), aux, states)
     return t0 + np.arange(n + 1) * sim.step_s, states
 
 

@@ -44,3 +44,15 @@ def rk4_step(t, y, h, model, controls, work, stages, aux_out):
     for i in range(n):
         y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return ok
+
+
+@njit(cache=True)
+def rk4_steps(t0, y, h, model, controls, work, stages, aux_out, states):
+    """rk4_step from t0 for len(states) - 1 steps, each state into a row of `states` (row 0
+    the start); returns False if any stage of any step failed."""
+    states[0] = y
+    ok = True
+    for k in range(states.shape[0] - 1):
+        ok &= rk4_step(t0 + k * h, y, h, model, controls, work, stages, aux_out)
+        states[k + 1] = y
+    return ok
