@@ -4,9 +4,10 @@ Sections (each a module of bench/): kernels (us per right-hand side and its part
 generated sparse solve against the dense Cholesky and LAPACK), throughput (takeoffs per
 second on one core and both, by batch size, by step with the peak-height error each step
 costs, the studies' objectives), startup (derive, first Numba compile, cached start), flops
-(the generated code's operation count against the machine's measured limits) and
+(the generated code's operation count against the machine's measured limits),
 alternatives (the same model through SymPy lambdify + scipy solve_ivp, and the rigid chain in
-MuJoCo, each at its own 1 mm accuracy). Every figure is the median of repeats in this run.
+MuJoCo, each at its own 1 mm accuracy) and diagnosis (a comparison with the recording, and
+the gap diagnosis's annealing fit per second). Every figure is the median of repeats in this run.
 Writes <out>/bench.json and <out>/bench.md (the table the README shows).
 """
 
@@ -19,7 +20,7 @@ import json
 import platform
 from pathlib import Path
 
-SECTIONS = ("kernels", "throughput", "startup", "flops", "alternatives")
+SECTIONS = ("kernels", "throughput", "startup", "flops", "alternatives", "diagnosis")
 
 
 def machine() -> dict:
@@ -81,6 +82,10 @@ def main(argv=None) -> None:
         figures["flops"] = flops.measure(figures["kernels"]["rhs_us"])
     if "alternatives" in args.sections:
         figures["alternatives"] = alternatives(subject, max(3, args.repeats // 2))
+    if "diagnosis" in args.sections:
+        from bench import diagnosis
+
+        figures["diagnosis"] = diagnosis.measure(subject, args.repeats)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench.json").write_text(json.dumps(figures, indent=1))

@@ -75,6 +75,12 @@ def markdown(fig: dict) -> str:
                   f"{fl['achieved_gflops']:.2f} / {fl['machine_scalar_gflops']:.2f} / "
                   f"{fl['machine_simd_gflops']:.2f} GFLOP/s ({fl['share_of_scalar_limit']:.0%} "
                   f"of scalar, {fl['share_of_simd_limit']:.0%} of SIMD)")]
+    d = fig.get("diagnosis")
+    if d:
+        rows += [("gap diagnosis: one comparison with the recording (simulation reused)",
+                  f"{d['processing_ms']:.2f} ms"),
+                 ("gap diagnosis: annealing on the compared channels, evaluations per "
+                  "second, one core", _f(d["anneal_fit_per_s"]))]
     lines += ["| figure | value |", "|---|---|", *[f"| {a} | {b} |" for a, b in rows]]
     if t:
         lines += ["", "| step (ms) | worst / median peak-height error vs 0.05 ms (mm) | "

@@ -85,18 +85,23 @@ class Comparison:
         rng = np.random.default_rng(seed)
         dev = {c: [] for c in CHANNELS}
         input_draws = []
+        # the floor's draws share the compared channels' processing (the inputs need the
+        # whole processed trial)
+        out = cls(recorded, processed, t, {}, clean, float(sigma), result.contact_time_s,
+                  smoother=smoother)
         for _ in range(draws):
-            noisy = simulated_recording(sim, result, controls, recorded, processed, sigma, rng)
-            proc = process_like(noisy, sim.athlete, smoother)
-            ch = channels(proc.at(t))
+            if inputs:
+                noisy = simulated_recording(sim, result, controls, recorded, processed, sigma,
+                                            rng)
+                proc = process_like(noisy, sim.athlete, smoother)
+                ch = channels(proc.at(t))
+                input_draws.append(input_nuisance.draw(proc, clean_angles))
+            else:
+                ch = out.simulated_channels(sim, result, controls, sigma, rng)
             for c in CHANNELS:
                 dev[c].append(ch[c] - clean[c])
-            if inputs:
-                input_draws.append(input_nuisance.draw(proc, clean_angles))
-        floor = {c: np.sqrt(np.mean(np.square(dev[c]), axis=0)) for c in CHANNELS}
-        out = cls(recorded, processed, t, floor, clean, float(sigma), result.contact_time_s,
-                  smoother=smoother,
-                  input_sigma=input_nuisance.sigma(input_draws) if inputs else None)
+        out.floor = {c: np.sqrt(np.mean(np.square(dev[c]), axis=0)) for c in CHANNELS}
+        out.input_sigma = input_nuisance.sigma(input_draws) if inputs else None
         out.bias = out.whiten({c: np.mean(dev[c], axis=0) for c in CHANNELS})
         if plate is not None:
             from highjump.checks.audit import body_weight_n
