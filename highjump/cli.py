@@ -280,13 +280,23 @@ def build_parser() -> argparse.ArgumentParser:
                     "in the attribution (with --rematch: every case's recordings get plates "
                     "and every trial is matched on video and plate, unless --matches-from)")
     gv.add_argument("--case", type=int, action="append", dest="case_indices",
-                    metavar="K", help="with --rematch: only case K of the 12 (repeatable)")
+                    metavar="K", help="with --rematch: only case K of the set (repeatable)")
+    gv.add_argument("--set", choices=("first12", "calibration", "test"), default="first12",
+                    dest="case_set",
+                    help="with --rematch: which cases: first12 (the 12 of sessions 8-15, 9 "
+                    "without an effect), calibration (6 without an effect, on both tracks: "
+                    "they set the thresholds only) or test (36: every candidate at two "
+                    "magnitudes, 3 without, 3 with two effects; score it with "
+                    "--calibration)")
+    gv.add_argument("--calibration", type=Path, metavar="FILE",
+                    help="with --rematch: a calibration run's gap_rematch.json; its no-effect "
+                    "cases' fitting noise raises these cases' thresholds (reported beside "
+                    "the leave-one-out rescoring)")
     gv.add_argument("--out", type=Path, default=Path("results/gap_validation"),
                     help="folder for gap_validation.md and .json")
     gv.add_argument("--seed", type=int, default=0, help="seed of the cases' noise")
     gv.add_argument("--rematch", action="store_true",
-                    help="end to end instead: for each of 12 cases (9 without an effect) "
-                    "write SYNTHETIC "
+                    help="end to end instead: for each case of --set write SYNTHETIC "
                     "recordings of all three trials with its withheld effects, match every "
                     "trial from the starting guess (quick budget) and diagnose the matches "
                     "jointly (highjump.validation.gap_rematch; about 10 min a case on 2 cores; "

@@ -318,14 +318,21 @@ def gap_validate(args) -> int:
     try:  # the client first: a wrong address fails before the linearisation
         with sweep_client(args.scheduler, args.workers) as client:
             if args.rematch:
-                from highjump.validation.gap_rematch import CASES
+                from highjump.validation.gap_rematch import CASE_SETS
 
-                picked = CASES if not args.case_indices else [CASES[k] for k in
+                cases = CASE_SETS[args.case_set]
+                bad = [k for k in args.case_indices or [] if not 0 <= k < len(cases)]
+                if bad:
+                    print(f"highjump: error: --case {bad[0]}: the {args.case_set} set has "
+                          f"cases 0 to {len(cases) - 1}", file=sys.stderr)
+                    return 2
+                picked = cases if not args.case_indices else [cases[k] for k in
                                                               args.case_indices]
                 out = validate_rematch(args.out, client=client, cases=picked,
                                        numbers=args.case_indices,
                                        options=RefitOptions.from_args(args),
-                                       matches_from=args.matches_from)
+                                       matches_from=args.matches_from,
+                                       calibration=args.calibration)
                 kind, name = "cases end to end", "gap_rematch"
             else:
                 out = gap_validate(MatchedModel(args.match), args.out, seed=args.seed,

@@ -112,3 +112,50 @@ def test_nonlinear_rows_pick_show_and_raise_thresholds_leaving_each_case_out():
     rows.append(_nl_row([], {"a": 1.0, "b": 9.0}))
     assert gr.nonlinear_rows(rows, fitting_noise=True)[3]["attributed"] == []
     assert gr.nonlinear_rows(rows)[3]["attributed"] == ["b"]
+
+
+def test_the_test_set_is_apart_from_the_calibration_set_and_as_the_issue_asks():
+    """At least 24 test cases: every candidate effect at two magnitudes or more, at least
+    three without and three with two effects, every seed its own; the calibration cases
+    have no effect and seeds of their own."""
+    from highjump.diagnosis import which
+
+    test, calib = gr.TEST_CASES, gr.CALIBRATION_CASES
+    assert len(test) >= 24
+    assert sum(not c["truth"] for c in test) >= 3
+    assert sum(len(c["truth"]) == 2 for c in test) >= 3
+    for effect in {n.split(":")[0] for n in which.candidates()}:
+        levels = {tuple(sorted(c["magnitudes"].items())) for c in test
+                  if [t.split(":")[0] for t in c["truth"]] == [effect]}
+        assert len(levels) >= 2, effect
+    seeds = [c["seed"] for c in (*test, *calib)]
+    assert len(set(seeds)) == len(seeds)
+    assert calib and all(not c["truth"] for c in calib)
+
+
+def _stored_row(truth, candidates, null_misfit=100.0):
+    """A stored end-to-end row: candidates {name: (gain, threshold)}."""
+    return {"truth": truth, "attributed": [], "top": [], "showable": bool(truth),
+            "gap_null_misfit": null_misfit, "gap_share_chosen": None, "gap_share_true": None,
+            "candidates": {n: {"gain": g, "threshold": t, "heldout_gain": None}
+                           for n, (g, t) in candidates.items()}}
+
+
+def test_calibration_thresholds_shares_and_the_confusion_table():
+    """Thresholds raised by the calibration's no-effect gains (factor 2: a gain of 12 on a
+    calibration case lifts a 10 threshold to 24), the pick's share of the null gap, and
+    the confusion table by effect name."""
+    calibration = [_stored_row([], {"a:low": (12.0, 10.0), "b": (1.0, 10.0)}),
+                   _stored_row([], {"a:low": (3.0, 10.0), "b": (4.0, 10.0)})]
+    rows = [_stored_row([], {"a:low": (20.0, 10.0), "b": (5.0, 10.0)}),      # 20 < 24: nothing
+            _stored_row(["b"], {"a:low": (30.0, 10.0), "b": (60.0, 10.0)}),  # b: 60 / 10 > 30 / 24
+            _stored_row(["a:low"], {"a:low": (50.0, 10.0), "b": (40.0, 10.0)}, null_misfit=80.0)]
+    rows[1]["gap_share_true"], rows[2]["gap_share_true"] = 0.6, 50.0 / 80.0
+    out = gr.rescore_with_calibration(rows, calibration)
+    assert [r["attributed"] for r in out] == [[], ["b"], ["b"]]  # 40 / 10 beats 50 / 24
+    assert out[1]["gap_share_chosen"] == 0.6 and out[2]["gap_share_chosen"] == 0.5
+    s = gr.score(out)
+    assert s["false_alarm_rate"] == 0.0 and s["top1_accuracy"] == 0.5
+    assert s["gap_closed_chosen_median"] == 0.55
+    assert s["confusion"] == {"none": {"-": 1}, "b": {"b": 1}, "a": {"b": 1}}
+    assert "| a |" in "\n".join(gr._confusion_lines(s["confusion"]))

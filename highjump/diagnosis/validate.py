@@ -79,12 +79,47 @@ def attributed_row(lin, case: dict, residual: np.ndarray, thresholds: dict,
            "visibility": visibility, "showable": visibility >= SHOWABLE_VISIBILITY,
            "gap_before": result["gap_before_rms_floor"],
            "gap_null": result["gap_null_refit_rms_floor"],
-           "gap_after": result["gap_after_rms_floor"]}
+           "gap_after": result["gap_after_rms_floor"],
+           **gap_shares(result, case["truth"], len(residual))}
     if keep_gains:
         row["candidates"] = {r["candidate"]: {"gain": r["gain"], "threshold": r["threshold"],
                                               "heldout_gain": r["heldout_gain"]}
                              for r in result["ranking"]}
     return row
+
+
+def gap_shares(result: dict, truth: list[str], n: int) -> dict:
+    """The share of the gap beyond the null refit (|P r|^2) that the first attributed
+    candidate removes, and that the true one removes (the larger of two true ones) on its own
+    (its gain over |P r|^2; None without a pick or a truth)."""
+    total = result["gap_null_refit_rms_floor"] ** 2 * n
+    gain = {r["candidate"]: r["gain"] for r in result["ranking"]}
+    chosen = result["attributed"][:1]
+    true = [gain[t] for t in truth if t in gain]
+    return {"gap_null_misfit": total,
+            "gap_share_chosen": gain[chosen[0]] / total if chosen and total > 0 else None,
+            "gap_share_true": max(true) / total if true and total > 0 else None}
+
+
+def picked_share(row: dict, picked: list[str]) -> float | None:
+    """gap_share_chosen of a row whose pick is `picked` (a rescored row; needs the row's
+    candidates' gains)."""
+    total = row.get("gap_null_misfit")
+    if not picked or not total:
+        return None
+    return row["candidates"][picked[0]]["gain"] / total
+
+
+def confusion(rows: list[dict]) -> dict[str, dict[str, int]]:
+    """Counts of the first attributed effect (its name without the end: "-" for none) by
+    the cases' true effects ("none", or the true effects joined with " + ")."""
+    table: dict[str, dict[str, int]] = {}
+    for r in rows:
+        truth = " + ".join(sorted(map(_effect, r["truth"]))) or "none"
+        picked = _effect(r["attributed"][0]) if r["attributed"] else "-"
+        table.setdefault(truth, {})
+        table[truth][picked] = table[truth].get(picked, 0) + 1
+    return table
 
 
 def run_case(lin, case: dict, thresholds: dict) -> dict:
@@ -130,6 +165,8 @@ def score(rows: list[dict]) -> dict:
     top2 = [r for r in showable if set(r["top"]) & set(r["truth"])]
     wrong_effect = [r for r in rows if r["truth"] and r["attributed"]
                     and not set(map(_effect, r["attributed"])) & set(map(_effect, r["truth"]))]
+    chosen = [r["gap_share_chosen"] for r in showable if r.get("gap_share_chosen") is not None]
+    true = [r["gap_share_true"] for r in showable if r.get("gap_share_true") is not None]
     return {"cases": len(rows), "no_effect_cases": len(none), "showable_cases": len(showable),
             "top1_accuracy": len(top1) / len(showable) if showable else math.nan,
             "top2_accuracy": len(top2) / len(showable) if showable else math.nan,
@@ -137,7 +174,16 @@ def score(rows: list[dict]) -> dict:
                                  if none else math.nan),
             "wrong_effect_rate": len(wrong_effect) / len(rows),
             "not_showable": sorted({t for r in rows if r["truth"] and not r["showable"]
-                                    for t in r["truth"]})}
+                                    for t in r["truth"]}),
+            # on the showable cases: the gap the pick closes (0 where nothing is picked)
+            # against what the true effect closes
+            "gap_closed_chosen_median": (float(np.median(
+                [r.get("gap_share_chosen") or 0.0 for r in showable])) if showable
+                else math.nan),
+            "gap_closed_true_median": float(np.median(true)) if true else math.nan,
+            "gap_closed_chosen_when_picked_median": (float(np.median(chosen)) if chosen
+                                                     else math.nan),
+            "confusion": confusion(rows)}
 
 
 def validate(lin, null_draws: int = 16, seed: int = 0, progress=print, client=None,

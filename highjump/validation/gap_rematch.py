@@ -15,13 +15,20 @@ under OUT/cases/, a rerun skips what is done, and cases can run side by side on 
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from pathlib import Path
 
 from highjump.diagnosis import nonlinear, which
 from highjump.diagnosis.options import PLAIN, RefitOptions
 from highjump.diagnosis.run import linearise_trials
-from highjump.diagnosis.validate import SHOWABLE_VISIBILITY, attributed_row, score
+from highjump.diagnosis.validate import (
+    SHOWABLE_VISIBILITY,
+    attributed_row,
+    picked_share,
+    score,
+)
+from highjump.diagnosis.validate import cases as validation_cases
 from highjump.distribute import SweepFailed, Task, run_sweep
 from highjump.match.run import run_match
 from highjump.recording.force_plate import plate_path
@@ -49,6 +56,18 @@ CASES = (
     *({"truth": [], "magnitudes": {}, "seed": seed, "track": SHIPPED_TRACK}
       for seed in (110, 111, 112)),
 )
+
+
+# the calibration set sets the thresholds only (the matches' fitting noise: no-effect cases
+# on both tracks); the test set is the linearised validation's (every candidate at two
+# magnitudes, three without and three with two effects: 36 cases), other seeds
+CALIBRATION_CASES = (
+    *({"truth": [], "magnitudes": {}, "seed": seed} for seed in (301, 302, 303)),
+    *({"truth": [], "magnitudes": {}, "seed": seed, "track": SHIPPED_TRACK}
+      for seed in (304, 305, 306)),
+)
+TEST_CASES = tuple(validation_cases(3000, "test"))
+CASE_SETS = {"first12": CASES, "calibration": CALIBRATION_CASES, "test": TEST_CASES}
 
 
 def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
@@ -102,11 +121,20 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
 def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=None,
                      trials=TRIALS, client=None, floor_draws: int = 40,
                      null_draws: int = 24, options: RefitOptions = PLAIN,
-                     matches_from=None, numbers=None) -> dict:
+                     matches_from=None, numbers=None, calibration=None) -> dict:
     """Every case end to end; writes OUT/gap_rematch.json and .md and returns the JSON.
     `matches_from`: the cases folder of an earlier run (its recordings and matches are
     reused; only the diagnosis runs again, e.g. with force plates). `numbers`: each case's
-    number in the folder names (default 0, 1, ...; for a subset of CASES, their indices)."""
+    number in the folder names (default 0, 1, ...; for a subset of CASES, their indices).
+    `calibration`: a calibration run's gap_rematch.json, whose no-effect cases' fitting noise
+    raises the thresholds of these rows (`with_calibration`)."""
+    calibration_rows = None
+    if calibration is not None:
+        try:
+            calibration_rows = json.loads(Path(calibration).read_text())["rows"]
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise ValueError(f"{calibration}: not a `gap-validate --rematch` result with "
+                             f"'rows' ({err!r})") from err
     out_dir = Path(out_dir)
     cases_dir = out_dir / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
@@ -131,6 +159,11 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
            "matches_from": None if matches_from is None else str(matches_from),
            "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
            "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
+    if calibration_rows is not None:
+        calibrated = rescore_with_calibration(rows, calibration_rows)
+        out["with_calibration"] = {"calibration": str(calibration),
+                                   "fitting_noise": fitting_noise_gains(calibration_rows),
+                                   "test": score(calibrated), "rows": calibrated}
     if all("nonlinear" in r for r in rows):
         plain, raised = nonlinear_rows(rows), nonlinear_rows(rows, fitting_noise=True)
         out["nonlinear_attribution"] = {"test": score(plain), "rows": plain,
@@ -184,10 +217,29 @@ def rescore(rows: list[dict]) -> list[dict]:
     for k, row in enumerate(rows):
         th = which.raised_thresholds({n: c["threshold"] for n, c in row["candidates"].items()},
                                fitting_noise_gains(rows, skip=k))
-        passing = [(c["gain"] / th[n], n) for n, c in row["candidates"].items()
-                   if c["gain"] > th[n] and (c["heldout_gain"] is None or c["heldout_gain"] > 0)]
-        out.append({**row, "attributed": [max(passing)[1]] if passing else []})
+        out.append(_picked_with(row, th))
     return out
+
+
+def _picked_with(row: dict, thresholds: dict) -> dict:
+    """The row attributed again under `thresholds` (first pick only)."""
+    passing = [(c["gain"] / thresholds[n], n) for n, c in row["candidates"].items()
+               if c["gain"] > thresholds[n]
+               and (c["heldout_gain"] is None or c["heldout_gain"] > 0)]
+    picked = [max(passing)[1]] if passing else []
+    return {**row, "attributed": picked, "gap_share_chosen": picked_share(row, picked)}
+
+
+def rescore_with_calibration(rows: list[dict], calibration_rows: list[dict]) -> list[dict]:
+    """The test rows attributed again with every threshold raised by the calibration set's
+    fitting noise (each candidate's largest gain on the calibration's no-effect cases): the
+    thresholds come from cases apart from those scored."""
+    fitting = fitting_noise_gains(calibration_rows)
+    if not fitting:
+        raise ValueError("the calibration rows have no no-effect case to measure fitting "
+                         "noise on")
+    return [_picked_with(row, which.raised_thresholds(
+        {n: c["threshold"] for n, c in row["candidates"].items()}, fitting)) for row in rows]
 
 
 def nonlinear_rows(rows: list[dict], fitting_noise: bool = False) -> list[dict]:
@@ -256,6 +308,24 @@ def markdown(out: dict) -> str:
                      f"{r['visibility']:.1f} | "
                      + " / ".join(f"{v:.2f}" for v in r["match_scores_pct"])
                      + f" | {r['gap_null']:.2f} -> {r['gap_after']:.2f} |")
+    lines += ["", f"Gap beyond the null refit closed on the showable cases (median): by the "
+              f"pick {_pct(s.get('gap_closed_chosen_median', math.nan))} (0 where nothing is "
+              f"picked), by the true effect {_pct(s.get('gap_closed_true_median', math.nan))}; "
+              f"top-2 {_pct(s['top2_accuracy'])}.", ""]
+    lines += _confusion_lines(s.get("confusion", {}))
+    c = out.get("with_calibration")
+    if c:
+        t = c["test"]
+        lines += ["", f"## Thresholds from the calibration set ({c['calibration']})", "",
+                  "Each candidate's threshold raised to the threshold factor x its largest gain "
+                  "on the calibration set's no-effect cases (cases apart from these; first "
+                  f"pick only): false alarms {_pct(t['false_alarm_rate'])}, top-1 "
+                  f"{_pct(t['top1_accuracy'])} and top-2 {_pct(t['top2_accuracy'])} on the "
+                  f"{t['showable_cases']} showable, wrong effect "
+                  f"{_pct(t['wrong_effect_rate'])}, gap closed by the pick "
+                  f"{_pct(t['gap_closed_chosen_median'])} (the truth "
+                  f"{_pct(t['gap_closed_true_median'])}).", ""]
+        lines += _confusion_lines(t["confusion"])
     w = out.get("with_fitting_noise")
     if w:
         t = w["test"]
@@ -296,6 +366,19 @@ def markdown(out: dict) -> str:
                                       for v in r["nonlinear"]["null_rms_floor"].values())
                          + " |")
     return "\n".join(lines) + "\n"
+
+
+def _confusion_lines(table: dict) -> list[str]:
+    """The confusion table: true effects (rows) by the first attributed effect."""
+    if not table:
+        return []
+    picks = sorted({p for row in table.values() for p in row} - {"-"}) + ["-"]
+    lines = ["| truth, attributed: | " + " | ".join(picks) + " |",
+             "|---|" + "---|" * len(picks)]
+    for truth in sorted(table, key=lambda t: (t != "none", t)):
+        lines.append(f"| {truth} | " + " | ".join(str(table[truth].get(p, "")) for p in picks)
+                     + " |")
+    return lines
 
 
 def _pct(x: float) -> str:
