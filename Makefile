@@ -14,7 +14,7 @@ OPT_FLAGS = $(if $(FORCE_LIMIT),--force-limit-bw $(FORCE_LIMIT))
 # SIDE="--scheduler ADDRESS" on a Dask cluster
 SIDE = --side-by-side 2
 
-.PHONY: setup derive simulate recording match match-trials tables study study-standard restarts rotation-cost test lint bench convergence figures clean diagnose gap-validate
+.PHONY: setup derive simulate recording match match-trials tables study study-standard restarts rotation-cost test lint bench convergence figures clean diagnose gap-validate gap-validate-e2e
 
 setup: $(STAMP)
 
@@ -96,6 +96,16 @@ diagnose: $(STAMP)
 
 gap-validate: $(STAMP)
 	$(VENV)/bin/highjump gap-validate --match $(or $(MATCH),results/match/summary.json) $(TRIAL_FLAGS)
+
+# end to end: the calibration set (6 no-effect cases: thresholds only), then the 36-case test
+# set scored with its thresholds; each case synthesized, matched and diagnosed (hours on two
+# cores: each case is kept as it finishes, a rerun goes on; docs/diagnosis.md)
+E2E = --rematch --force-plates --polish 100 --refit-inputs --anneal-fit 40000 \
+    --nonlinear-refit 30 --workers 2
+gap-validate-e2e: $(STAMP)
+	$(VENV)/bin/highjump gap-validate $(E2E) --set calibration --out results/gap_calibration
+	$(VENV)/bin/highjump gap-validate $(E2E) --set test --out results/gap_test \
+	    --calibration results/gap_calibration/gap_rematch.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check highjump derive tests bench
