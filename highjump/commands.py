@@ -301,6 +301,33 @@ def diagnose(args) -> int:
     return 0
 
 
+def _rematch_problem(args) -> str | None:
+    """What is wrong with gap-validate's end-to-end options (None: nothing)."""
+    if not args.rematch:
+        for flag, given in (("--nonlinear-refit", args.nonlinear_refit),
+                            ("--set", args.case_set != "first12"),
+                            ("--calibration", args.calibration), ("--case", args.case_indices)):
+            if given:
+                return (f"{flag} needs --rematch (the linearised validation makes its cases "
+                        "at the match, where the linear attribution is exact)")
+        return None
+    from highjump.validation.gap_rematch import CASE_SETS, read_fitting_noise
+
+    n = len(CASE_SETS[args.case_set])
+    k = args.case_indices or []
+    bad = [i for i in k if not 0 <= i < n]
+    if bad:
+        return f"--case {bad[0]}: the {args.case_set} set has cases 0 to {n - 1}"
+    if len(set(k)) != len(k):
+        return "--case: each case once"
+    if args.calibration is not None:
+        try:
+            read_fitting_noise(args.calibration)
+        except ValueError as err:
+            return f"--calibration: {err}"
+    return None
+
+
 def gap_validate(args) -> int:
     import sys
 
@@ -310,10 +337,9 @@ def gap_validate(args) -> int:
     from highjump.studies.objectives import MatchedModel
     from highjump.validation.gap_rematch import validate_rematch
 
-    if args.nonlinear_refit and not args.rematch:
-        print("highjump: error: --nonlinear-refit needs --rematch (the linearised validation "
-              "makes its cases at the match, where the linear attribution is exact)",
-              file=sys.stderr)
+    problem = _rematch_problem(args)
+    if problem:
+        print(f"highjump: error: {problem}", file=sys.stderr)
         return 2
     try:  # the client first: a wrong address fails before the linearisation
         with sweep_client(args.scheduler, args.workers) as client:
@@ -321,18 +347,15 @@ def gap_validate(args) -> int:
                 from highjump.validation.gap_rematch import CASE_SETS
 
                 cases = CASE_SETS[args.case_set]
-                bad = [k for k in args.case_indices or [] if not 0 <= k < len(cases)]
-                if bad:
-                    print(f"highjump: error: --case {bad[0]}: the {args.case_set} set has "
-                          f"cases 0 to {len(cases) - 1}", file=sys.stderr)
-                    return 2
                 picked = cases if not args.case_indices else [cases[k] for k in
                                                               args.case_indices]
                 out = validate_rematch(args.out, client=client, cases=picked,
                                        numbers=args.case_indices,
                                        options=RefitOptions.from_args(args),
                                        matches_from=args.matches_from,
-                                       calibration=args.calibration)
+                                       calibration=args.calibration,
+                                       label="case" if args.case_set == "first12"
+                                       else args.case_set)
                 kind, name = "cases end to end", "gap_rematch"
             else:
                 out = gap_validate(MatchedModel(args.match), args.out, seed=args.seed,

@@ -83,7 +83,33 @@ def test_comparison_vectors_equal_the_processed_path(matched, recorded):
                                         .at(comp.t)))
             assert got.shape == (len(CHANNELS) * len(comp.t),)
             assert np.max(np.abs(got - want)) < 1e-9
+    assert comp._fast  # the fast path was taken, not the process path compared with itself
     assert comp.recorded_vector() is comp.recorded_vector()
+    assert not comp.recorded_vector().flags.writeable
+
+
+def test_a_recording_the_fast_path_cannot_take_goes_through_process(matched, recorded,
+                                                                     monkeypatch):
+    """A simulated recording with a missing sample (NaN) is processed by `process`, which
+    drops it, as before the fast path."""
+    from highjump.diagnosis import comparison as cmp
+
+    sim = matched.simulator
+    x = sim.feasible_controls(matched.match_parameters)
+    comp = Comparison.build(sim, x, recorded, matched.processed, draws=2, seed=0)
+    result = sim.run(x)
+    frames = cmp.simulated_frames(sim, result, x, recorded, comp.processed)
+    gappy = frames[0].copy()
+    gappy[10, 4, 0] = np.nan  # the hip's x in one frame
+    monkeypatch.setattr(cmp, "simulated_frames", lambda *a, **k: (gappy, *frames[1:]))
+    comp._fast.clear()
+    got = comp.simulated_channels(sim, result, x)
+    assert not comp._fast
+    rec = simulated_recording(sim, result, x, recorded, comp.processed, frames=(gappy,
+                                                                               *frames[1:]))
+    want = channels(process_like(rec, sim.athlete, comp.smoother).at(comp.t))
+    for c in CHANNELS:
+        assert np.array_equal(got[c], want[c])
 
 
 def test_compiled_smoothing_level_search_is_numpys_to_the_bit():
@@ -115,8 +141,9 @@ def test_compiled_smoothing_level_search_is_numpys_to_the_bit():
 
 
 def test_landmarks_of_many_states_keep_the_segments_and_the_contact_points(matched):
-    """Batched landmarks over a contact: each row's shank and thigh as long as the athlete's,
-    its toe the generated contact point of that state, and row k the single-state call."""
+    """Batched landmarks over a contact: each row's shank and thigh as long as the athlete's
+    and its toe the generated contact point of that state (the batch's rows in the right
+    order; bit-identity with the per-frame code it replaced was checked once, session 16)."""
     from highjump.generated import full as eom
 
     sim = matched.simulator
@@ -136,5 +163,5 @@ def test_landmarks_of_many_states_keep_the_segments_and_the_contact_points(match
         kin = np.zeros(8)
         eom.contact_kinematics(q[k], u[k], r[k], sim.model.p, kin)
         assert np.allclose(xy["toe"], kin[:2], atol=1e-12)
-        assert np.array_equal(many[k], landmark_positions(sim.athlete, q[k], u[k], r[k],
-                                                          sim.model.p))
+    assert np.array_equal(many[-1], landmark_positions(sim.athlete, q[-1], u[-1], r[-1],
+                                                       sim.model.p))

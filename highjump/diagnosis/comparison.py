@@ -50,8 +50,9 @@ class Comparison:
     smoother: object | None = None  # FixedSitesSmoother on the frames (None: FITPACK)
     input_sigma: np.ndarray | None = None  # the input_nuisance numbers' spread (SI)
     step_error: np.ndarray | None = None  # |v(h) - v(h/2)|, smoothed, in noise floors
-    _fast: dict = field(default_factory=dict, repr=False)  # FixedSitesProcessing per athlete
-    _recorded: np.ndarray | None = field(default=None, repr=False)  # recorded_vector()
+    # FixedSitesProcessing per athlete (id -> (athlete, processing)); recorded_vector()
+    _fast: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _recorded: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
 
     @classmethod
     def build(cls, sim, controls, recorded, processed, draws: int = 40, seed: int = 0,
@@ -160,8 +161,9 @@ class Comparison:
         """The recording's whitened channels (computed once: the floor is fixed by then)."""
         if self._recorded is None:
             v = self.whiten(channels(self.processed.at(self.t)))
-            self._recorded = (v if self.plate is None
-                              else np.concatenate([v, self.plate.recorded_vector()]))
+            v = v if self.plate is None else np.concatenate([v, self.plate.recorded_vector()])
+            v.setflags(write=False)  # shared by every residual
+            self._recorded = v
         return self._recorded
 
     def simulated_channels(self, sim, result, controls, noise_sigma_m: float = 0.0,
@@ -175,10 +177,13 @@ class Comparison:
         sigma = self.recorded.digitising_noise_sigma_m
         if (self.smoother is not None and sigma is not None and 0 <= td < to < len(xy)
                 and np.all(np.isfinite(xy))):
-            if id(sim.athlete) not in self._fast:
-                self._fast[id(sim.athlete)] = FixedSitesProcessing(
-                    self.smoother, sim.athlete, LANDMARK_NAMES, self.t)
-            return channels(self._fast[id(sim.athlete)].kinematics(xy, sigma))
+            kept = self._fast.get(id(sim.athlete))
+            if kept is None or kept[0] is not sim.athlete:  # (an id is only unique while
+                # its object lives; a copy sent to another process has another)
+                kept = (sim.athlete, FixedSitesProcessing(self.smoother, sim.athlete,
+                                                          LANDMARK_NAMES, self.t))
+                self._fast[id(sim.athlete)] = kept
+            return channels(kept[1].kinematics(xy, sigma))
         rec = simulated_recording(sim, result, controls, self.recorded, self.processed,
                                   noise_sigma_m, rng, frames=(xy, td, to))
         return channels(process_like(rec, sim.athlete, self.smoother).at(self.t))

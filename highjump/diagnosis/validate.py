@@ -167,6 +167,7 @@ def score(rows: list[dict]) -> dict:
                     and not set(map(_effect, r["attributed"])) & set(map(_effect, r["truth"]))]
     chosen = [r["gap_share_chosen"] for r in showable if r.get("gap_share_chosen") is not None]
     true = [r["gap_share_true"] for r in showable if r.get("gap_share_true") is not None]
+    shares = bool(showable) and all("gap_share_chosen" in r for r in showable)  # rows before
     return {"cases": len(rows), "no_effect_cases": len(none), "showable_cases": len(showable),
             "top1_accuracy": len(top1) / len(showable) if showable else math.nan,
             "top2_accuracy": len(top2) / len(showable) if showable else math.nan,
@@ -178,8 +179,7 @@ def score(rows: list[dict]) -> dict:
             # on the showable cases: the gap the pick closes (0 where nothing is picked)
             # against what the true effect closes
             "gap_closed_chosen_median": (float(np.median(
-                [r.get("gap_share_chosen") or 0.0 for r in showable])) if showable
-                else math.nan),
+                [r["gap_share_chosen"] or 0.0 for r in showable])) if shares else math.nan),
             "gap_closed_true_median": float(np.median(true)) if true else math.nan,
             "gap_closed_chosen_when_picked_median": (float(np.median(chosen)) if chosen
                                                      else math.nan),

@@ -97,7 +97,8 @@ class FixedSitesSmoother:
 def _bisect_log_lam(z, s, eig):
     """Bisection on log10(lam) per column: rss(lam) = sum_i (z_i f_i / (1 + f_i))^2 with
     f_i = lam l_i grows with lam; the sum runs over rows in order, as numpy's does along
-    axis 0, so the result is numpy's to the last bit."""
+    axis 0 of two or more columns, so the result is numpy's to the last bit there (a single
+    column numpy sums pairwise: equal to rounding)."""
     n, k = z.shape
     out = np.empty(k)
     for j in range(k):

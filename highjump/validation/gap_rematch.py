@@ -121,31 +121,31 @@ def run_case(case: dict, folder: str, budget: str = "quick", evaluations=None,
 def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=None,
                      trials=TRIALS, client=None, floor_draws: int = 40,
                      null_draws: int = 24, options: RefitOptions = PLAIN,
-                     matches_from=None, numbers=None, calibration=None) -> dict:
+                     matches_from=None, numbers=None, calibration=None,
+                     label: str = "case") -> dict:
     """Every case end to end; writes OUT/gap_rematch.json and .md and returns the JSON.
     `matches_from`: the cases folder of an earlier run (its recordings and matches are
     reused; only the diagnosis runs again, e.g. with force plates). `numbers`: each case's
     number in the folder names (default 0, 1, ...; for a subset of CASES, their indices).
     `calibration`: a calibration run's gap_rematch.json, whose no-effect cases' fitting noise
-    raises the thresholds of these rows (`with_calibration`)."""
+    raises the thresholds of these rows (`with_calibration`; read before any case runs).
+    `label`: the cases' folder and task names, `<label>-KK` (one per case set, so that two
+    sets never share a folder's recordings and matches)."""
     calibration_rows = None
     if calibration is not None:
-        try:
-            calibration_rows = json.loads(Path(calibration).read_text())["rows"]
-        except (OSError, ValueError, KeyError, TypeError) as err:
-            raise ValueError(f"{calibration}: not a `gap-validate --rematch` result with "
-                             f"'rows' ({err!r})") from err
+        read_fitting_noise(calibration)  # a bad file fails now, not after the sweep
+        calibration_rows = json.loads(Path(calibration).read_text())["rows"]
     out_dir = Path(out_dir)
     cases_dir = out_dir / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
     numbers = list(range(len(cases))) if numbers is None else list(numbers)
-    tasks = [Task(f"case-{k:02d}", run_case,
-                  {"case": dict(c), "folder": str(cases_dir / f"case-{k:02d}"),
+    tasks = [Task(f"{label}-{k:02d}", run_case,
+                  {"case": dict(c), "folder": str(cases_dir / f"{label}-{k:02d}"),
                    "budget": budget, "evaluations": evaluations, "trials": list(trials),
                    "floor_draws": floor_draws, "null_draws": null_draws,
                    "options": options.as_dict(),
                    "source": (None if matches_from is None
-                              else str(Path(matches_from) / f"case-{k:02d}"))})
+                              else str(Path(matches_from) / f"{label}-{k:02d}"))})
              for k, c in zip(numbers, cases, strict=True)]
     swept = run_sweep(tasks, cases_dir, client=client,
                       desc="gap validation end to end (synthesize, match, diagnose)")
@@ -262,7 +262,9 @@ def nonlinear_rows(rows: list[dict], fitting_noise: bool = False) -> list[dict]:
                    if ranking[n]["every_trial_better"] and ranking[n]["gain"] > th[n]]
         truths = [(t, ranking[t]["gain"]) for t in row["truth"] if t in ranking]
         showable = any(g is not None and g > th[t] for t, g in truths)
-        out.append({**row, "attributed": passing[:1], "top": [n for _, n in ranked[:2]],
+        linear = {k: v for k, v in row.items() if not k.startswith("gap_share_")}  # the
+        # linear pick's shares: this attribution has none
+        out.append({**linear, "attributed": passing[:1], "top": [n for _, n in ranked[:2]],
                     "showable": showable,
                     "truth_gain": truths[0][1] if len(truths) == 1 else None})
     return out
