@@ -348,8 +348,8 @@ def _add_polish(parser) -> None:
     parser.add_argument("--anneal-fit", type=int, default=0, metavar="EVALUATIONS",
                         help="anneal each match again on the compared channels first (the "
                         "diagnosis's whitened misfit, the inputs as parameters with "
-                        "--refit-inputs; at most EVALUATIONS, about 9 ms each with a plate, 8 without), "
-                        "then polish from there: the paper's score does not find the "
+                        "--refit-inputs; at most EVALUATIONS, about 9 ms each with a plate, "
+                        "8 without), then polish from there: the paper's score does not find the "
                         "recording's basin (0: off)")
     parser.add_argument("--nonlinear-refit", type=int, default=0, metavar="SIMULATIONS",
                         help="also refit each candidate with the effect in the model (activations, "
