@@ -102,10 +102,12 @@ gap-validate: $(STAMP)
 # cores: each case is kept as it finishes, a rerun goes on; docs/diagnosis.md)
 E2E = --rematch --force-plates --polish 100 --refit-inputs --anneal-fit 40000 \
     --nonlinear-refit 30 --workers 2
+# (kept in docs/results: a rerun from the checkout's root skips every case done there)
+GAP_E2E = docs/results/quick
 gap-validate-e2e: $(STAMP)
-	$(VENV)/bin/highjump gap-validate $(E2E) --set calibration --out results/gap_calibration
-	$(VENV)/bin/highjump gap-validate $(E2E) --set test --out results/gap_test \
-	    --calibration results/gap_calibration/gap_rematch.json
+	$(VENV)/bin/highjump gap-validate $(E2E) --set calibration --out $(GAP_E2E)/gap_calibration
+	$(VENV)/bin/highjump gap-validate $(E2E) --set test --out $(GAP_E2E)/gap_test \
+	    --calibration $(GAP_E2E)/gap_calibration/gap_rematch.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check highjump derive tests bench
