@@ -151,7 +151,7 @@ def test_calibration_thresholds_shares_and_the_confusion_table():
             _stored_row(["b"], {"a:low": (30.0, 10.0), "b": (60.0, 10.0)}),  # b: 60 / 10 > 30 / 24
             _stored_row(["a:low"], {"a:low": (50.0, 10.0), "b": (40.0, 10.0)}, null_misfit=80.0)]
     rows[1]["gap_share_true"], rows[2]["gap_share_true"] = 0.6, 50.0 / 80.0
-    out = gr.rescore_with_calibration(rows, calibration)
+    out = gr.rescore_with_calibration(rows, gr.fitting_noise_gains(calibration))
     assert [r["attributed"] for r in out] == [[], ["b"], ["b"]]  # 40 / 10 beats 50 / 24
     assert out[1]["gap_share_chosen"] == 0.6 and out[2]["gap_share_chosen"] == 0.5
     s = gr.score(out)

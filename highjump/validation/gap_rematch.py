@@ -131,10 +131,8 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
     raises the thresholds of these rows (`with_calibration`; read before any case runs).
     `label`: the cases' folder and task names, `<label>-KK` (one per case set, so that two
     sets never share a folder's recordings and matches)."""
-    calibration_rows = None
-    if calibration is not None:
-        read_fitting_noise(calibration)  # a bad file fails now, not after the sweep
-        calibration_rows = json.loads(Path(calibration).read_text())["rows"]
+    # read first: a bad file fails now, not after the sweep
+    fitting = None if calibration is None else read_fitting_noise(calibration)
     out_dir = Path(out_dir)
     cases_dir = out_dir / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
@@ -159,10 +157,9 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
            "matches_from": None if matches_from is None else str(matches_from),
            "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
            "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
-    if calibration_rows is not None:
-        calibrated = rescore_with_calibration(rows, calibration_rows)
-        out["with_calibration"] = {"calibration": str(calibration),
-                                   "fitting_noise": fitting_noise_gains(calibration_rows),
+    if fitting is not None:
+        calibrated = rescore_with_calibration(rows, fitting)
+        out["with_calibration"] = {"calibration": str(calibration), "fitting_noise": fitting,
                                    "test": score(calibrated), "rows": calibrated}
     if all("nonlinear" in r for r in rows):
         plain, raised = nonlinear_rows(rows), nonlinear_rows(rows, fitting_noise=True)
@@ -230,14 +227,10 @@ def _picked_with(row: dict, thresholds: dict) -> dict:
     return {**row, "attributed": picked, "gap_share_chosen": picked_share(row, picked)}
 
 
-def rescore_with_calibration(rows: list[dict], calibration_rows: list[dict]) -> list[dict]:
+def rescore_with_calibration(rows: list[dict], fitting: dict[str, float]) -> list[dict]:
     """The test rows attributed again with every threshold raised by the calibration set's
-    fitting noise (each candidate's largest gain on the calibration's no-effect cases): the
-    thresholds come from cases apart from those scored."""
-    fitting = fitting_noise_gains(calibration_rows)
-    if not fitting:
-        raise ValueError("the calibration rows have no no-effect case to measure fitting "
-                         "noise on")
+    fitting noise (`fitting_noise_gains` of the calibration's rows: each candidate's largest
+    gain on its no-effect cases): the thresholds come from cases apart from those scored."""
     return [_picked_with(row, which.raised_thresholds(
         {n: c["threshold"] for n, c in row["candidates"].items()}, fitting)) for row in rows]
 
