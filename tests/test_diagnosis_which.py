@@ -66,6 +66,13 @@ def test_validation_sets_are_large_enough_and_separate():
 
 def test_reports_say_what_was_found():
     assert verdict({"attributed": []}).startswith("No effect found")
+    found = {"attributed": ["foot_pads"], "gap_null_refit_rms_floor": 3.0,
+             "gap_after_rms_floor": 1.0, "gap_before_rms_floor": 9.0}
+    # a name from noise-only thresholds carries the caution, one with the fitting noise not
+    assert verdict(found).startswith("Attributed: foot_pads. The residual no refit can "
+                                     "absorb falls from 3.00 to 1.00")
+    assert "--fitting-noise" in verdict(found)
+    assert "Caution" not in verdict(found, fitting_noise=True)
     md = validation_markdown({"threshold_factor": 2.0, "look_alikes": [],
                               "visibility": {"a": 5.0},
                               "test": {"cases": 2, "no_effect_cases": 1, "showable_cases": 1,
