@@ -14,8 +14,9 @@ the inputs refitted (the end-to-end configuration):
    video and plate rows: a barrier between the two is a separate local minimum, and the
    split says which rows make it.
 
-Misfits are rms in noise floors over the compared rows (the annealed objective adds the inputs'
-prior: "objective"). Writes OUT/fit_landscape.json and prints the table.
+Misfits are rms in noise floors over the compared rows (the annealed objective on video and
+plate adds the inputs' prior: "objective_video_and_plate"). Writes
+OUT/fit_landscape_<trial>_<evaluations>.json and prints the table.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from highjump.diagnosis import input_nuisance
 from highjump.diagnosis.anneal_fit import ComparisonMisfit, anneal_fit
 from highjump.diagnosis.comparison import Comparison, variant
 from highjump.diagnosis.polish import polish
@@ -40,18 +42,25 @@ from highjump.recording.withheld import TRUTH_FILE
 from highjump.runtime.model import CONTACT_FACTOR_SLOTS
 from highjump.studies.objectives import MatchedModel
 
-N_CONTROLS = 55
+N_CONTROLS = len(LOWER_BOUNDS)
+N_FACTORS = len(CONTACT_FACTOR_SLOTS)
+N_INPUTS = input_nuisance.N_PARAMETERS
 
 
 def truth_of(folder: Path, trial: str) -> tuple[np.ndarray, tuple]:
     """The reference activations and the track's stiffness factors of a no-effect case."""
-    truth = tomllib.loads((folder / "recording" / TRUTH_FILE).read_text())
+    path = folder / "recording" / TRUTH_FILE
+    truth = tomllib.loads(path.read_text())
     if truth.get("effects"):
-        raise SystemExit(f"{folder}: its truth has effects ({sorted(truth['effects'])}); "
+        raise SystemExit(f"{path}: its truth has effects ({sorted(truth['effects'])}); "
                          "the null model's fit can reach the truth only in a no-effect case")
+    if trial not in truth.get("trials", {}):
+        raise SystemExit(f"{path}: no trial {trial!r} (it has {sorted(truth.get('trials', {}))})")
     track = truth.get("track") or {}
     factors = tuple(float(track.get(k, 1.0)) for k in CONTACT_FACTOR_SLOTS)
-    return load_activations(DATA / f"reference_activations_{trial}.toml"), factors
+    # truth.toml names the file from the checkout's root; the package has it in DATA
+    name = Path(truth.get("activations", {}).get(trial, f"reference_activations_{trial}.toml"))
+    return load_activations(DATA / name.name), factors
 
 
 class Split:
@@ -62,8 +71,8 @@ class Split:
 
     def __call__(self, theta) -> dict:
         theta = np.asarray(theta, dtype=float)
-        s = variant(self.sim, tuple(theta[N_CONTROLS:N_CONTROLS + 3]), EffectSet(),
-                    theta[N_CONTROLS + 3:])
+        s = variant(self.sim, tuple(theta[N_CONTROLS:N_CONTROLS + N_FACTORS]), EffectSet(),
+                    theta[N_CONTROLS + N_FACTORS:])
         r = self.comp.residual(s, theta[:N_CONTROLS])
         if r is None:
             return {"all": None, "video": None, "plate": None}
@@ -74,7 +83,10 @@ class Split:
 
 
 def _theta(fit) -> np.ndarray:
-    return np.concatenate([fit.controls, fit.factors, fit.input_offsets])
+    """A fit (Annealed, Polished) as one vector: activations, factors, input offsets (zero
+    where the inputs were not refitted)."""
+    offsets = np.zeros(N_INPUTS) if fit.input_offsets is None else fit.input_offsets
+    return np.concatenate([fit.controls, fit.factors, offsets])
 
 
 def landscape(folder: Path, trial: str, evaluations: int, move: float = 0.05,
@@ -91,26 +103,29 @@ def landscape(folder: Path, trial: str, evaluations: int, move: float = 0.05,
     comp, video = comparison(trial_plate(model)), comparison(None)
     split, objective = Split(comp, sim), ComparisonMisfit(comp, sim, N_CONTROLS, True)
     truth, factors = truth_of(folder, trial)
-    start = np.concatenate([sim.feasible_controls(truth), factors, np.zeros(20)])
+    start = np.concatenate([sim.feasible_controls(truth), factors, np.zeros(N_INPUTS)])
     out = {"case": str(folder), "trial": trial, "evaluations": evaluations,
            "truth_at_processed_inputs": split(start)}
     t = time.time()
-    best = _theta(polish(comp, sim, truth, factors, 100, inputs=True))
-    out["truth_polished"] = {**split(best), "seconds": time.time() - t}
+    polished = _theta(polish(comp, sim, truth, factors, 100, inputs=True))
+    out["truth_polished"] = {**split(polished), "seconds": time.time() - t}
     rng = np.random.default_rng(1)
     near = np.clip(truth + move * (UPPER_BOUNDS - LOWER_BOUNDS) * rng.uniform(-1, 1, len(truth)),
                    LOWER_BOUNDS, UPPER_BOUNDS)
     fits = {}
-    for name, c, x, f in (("annealed on video and plate", comp, controls, model.factors),
-                          ("annealed on video only", video, controls, model.factors),
-                          (f"annealed from the truth moved {move:.0%}", comp, near, factors)):
+    runs = (("annealed on video and plate", comp, controls, model.factors),
+            ("annealed on video only", video, controls, model.factors),
+            (f"annealed from the truth moved {move:.0%}", comp, near, factors))
+    for name, fitted_on, start_controls, start_factors in runs:
         t = time.time()
-        fit = _theta(anneal_fit(c, sim, x, f, evaluations, True, 0))
-        fits[name] = {**split(fit), "objective": objective(fit), "seconds": time.time() - t,
+        fit = _theta(anneal_fit(fitted_on, sim, start_controls, start_factors, evaluations,
+                                True, 0))
+        fits[name] = {**split(fit), "objective_video_and_plate": objective(fit),
+                      "seconds": time.time() - t,
                       "line_to_truth_polished": [
-                          {"s": float(s), **split(fit + s * (best - fit))}
+                          {"s": float(s), **split(fit + s * (polished - fit))}
                           for s in np.linspace(0.0, 1.0, points)]}
-    out["match"] = split(np.concatenate([controls, model.factors, np.zeros(20)]))
+    out["match"] = split(np.concatenate([controls, model.factors, np.zeros(N_INPUTS)]))
     out["fits"] = fits
     return out
 
@@ -129,14 +144,15 @@ def main(argv=None) -> int:
     ap.add_argument("--evaluations", type=int, default=40000,
                     help="each anneal's budget (the end-to-end validation's: 40,000)")
     ap.add_argument("--out", type=Path, default=Path("results/bench/fit_landscape"),
-                    help="folder for fit_landscape.json")
+                    help="folder for fit_landscape_<trial>_<evaluations>.json")
     ap.add_argument("--move", type=float, default=0.05,
                     help="how far from the truth the third anneal starts (share of each "
                          "activation's range)")
     args = ap.parse_args(argv)
     result = landscape(args.case_folder, args.trial, args.evaluations, args.move)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "fit_landscape.json").write_text(json.dumps(result, indent=1))
+    path = args.out / f"fit_landscape_{args.trial}_{args.evaluations}.json"
+    path.write_text(json.dumps(result, indent=1, allow_nan=False))
     print(f"{args.case_folder} {args.trial}: misfit rms [noise floors] all / video / plate")
     for key in ("match", "truth_at_processed_inputs", "truth_polished"):
         print(f"  {key:38s} {_cells(result[key])}")
@@ -144,7 +160,7 @@ def main(argv=None) -> int:
         print(f"  {name:38s} {_cells(fit)}  ({fit['seconds']:.0f} s)")
         print("    line to the polished truth: " + "  ".join(
             _cells(p) for p in fit["line_to_truth_polished"]))
-    print(f"wrote {args.out / 'fit_landscape.json'}")
+    print(f"wrote {path}")
     return 0
 
 

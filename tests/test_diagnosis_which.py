@@ -6,7 +6,12 @@ import pytest
 
 from highjump.diagnosis import which
 from highjump.diagnosis.comparison import Comparison
-from highjump.diagnosis.run import validation_markdown, verdict
+from highjump.diagnosis.run import (
+    FITTING_NOISE_CAUTION,
+    cautioned,
+    validation_markdown,
+    verdict,
+)
 from highjump.diagnosis.validate import cases, run_case, score
 from highjump.effects import EFFECTS
 from highjump.match.objective import read_recording
@@ -68,11 +73,15 @@ def test_reports_say_what_was_found():
     assert verdict({"attributed": []}).startswith("No effect found")
     found = {"attributed": ["foot_pads"], "gap_null_refit_rms_floor": 3.0,
              "gap_after_rms_floor": 1.0, "gap_before_rms_floor": 9.0}
-    # a name from noise-only thresholds carries the caution, one with the fitting noise not
-    assert verdict(found).startswith("Attributed: foot_pads. The residual no refit can "
-                                     "absorb falls from 3.00 to 1.00")
-    assert "--fitting-noise" in verdict(found)
-    assert "Caution" not in verdict(found, fitting_noise=True)
+    text = verdict(found)
+    assert text.startswith("Attributed: foot_pads. The residual no refit can absorb falls "
+                           "from 3.00 to 1.00")
+    # a name from noise-only thresholds carries the caution, one with the fitting noise in
+    # the thresholds or no name does not
+    assert cautioned(text, ["foot_pads"], None) == text + FITTING_NOISE_CAUTION
+    assert "--fitting-noise" in FITTING_NOISE_CAUTION
+    assert cautioned(text, ["foot_pads"], {"foot_pads:low": 1.5}) == text
+    assert cautioned("No effect found.", [], None) == "No effect found."
     md = validation_markdown({"threshold_factor": 2.0, "look_alikes": [],
                               "visibility": {"a": 5.0},
                               "test": {"cases": 2, "no_effect_cases": 1, "showable_cases": 1,

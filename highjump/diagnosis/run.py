@@ -100,20 +100,24 @@ def linearise_trials(matched, others, floor_draws: int, seed: int, progress=prin
 
 
 # measured end to end (docs/diagnosis.md, section "The matches are not in the recording's
-# basin"): no-effect cases named an effect at the noise-only thresholds in 7 of 9, with the
-# fitting noise in them in 2 of 9
+# basin"; plate matches polished with the inputs refitted): no-effect cases were named an
+# effect at the noise-only thresholds in 7 of 9, with the fitting noise in them in 2 of 9
 FITTING_NOISE_CAUTION = (
-    " Caution: these thresholds hold the recording's noise only, not the fits' own (fits "
-    "with force plates stop in separate valleys 3-5 noise floors above the truth's level); "
-    "end to end, no-effect cases were named an effect at such thresholds in 7 of 9, with "
-    "the fitting noise in them in 2 of 9. Pass --fitting-noise with the gap_rematch.json of "
-    "a calibration run (highjump gap-validate --rematch --set calibration) before trusting "
-    "the name.")
+    " Caution: these thresholds hold the recording's noise only, not the fits' own (a fit "
+    "stops in one of many valleys above the truth's level: with force plates at 3-5 noise "
+    "floors rms where the truth reaches 1.2-1.5); end to end, no-effect cases were named an "
+    "effect at such thresholds in 7 of 9, with the fitting noise in them in 2 of 9. Pass "
+    "--fitting-noise with the gap_rematch.json of a calibration run (highjump gap-validate "
+    "--rematch --set calibration) before trusting the name.")
 
 
-def verdict(result: dict, fitting_noise: bool = False) -> str:
-    """One sentence for the user; an attribution made without the fits' own noise in the
-    thresholds carries FITTING_NOISE_CAUTION."""
+def cautioned(text: str, attributed, fitting_noise) -> str:
+    """The verdict `text`, with FITTING_NOISE_CAUTION last when an effect was named without
+    the fits' own noise in the thresholds (`fitting_noise` None)."""
+    return text + FITTING_NOISE_CAUTION if attributed and fitting_noise is None else text
+
+
+def verdict(result: dict) -> str:
     if not result["attributed"]:
         return ("No effect found: no candidate explains more of the residual that activations "
                 "and stiffness factors cannot absorb than noise alone does (calibrated on the "
@@ -122,8 +126,7 @@ def verdict(result: dict, fitting_noise: bool = False) -> str:
     return (f"Attributed: {names}. The residual no refit can absorb falls from "
             f"{result['gap_null_refit_rms_floor']:.2f} to {result['gap_after_rms_floor']:.2f} "
             f"noise floors rms (linearised); before any refit the gap is "
-            f"{result['gap_before_rms_floor']:.2f}."
-            + ("" if fitting_noise else FITTING_NOISE_CAUTION))
+            f"{result['gap_before_rms_floor']:.2f}.")
 
 
 def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed: int = 0,
@@ -171,7 +174,7 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
            "gap_null_refit_rms_floor": result["gap_null_refit_rms_floor"],
            "gap_after_rms_floor": result["gap_after_rms_floor"],
            "compensation": result["compensation"], "look_alikes": which.look_alikes(lin),
-           "verdict": verdict(result, bool(fitting_noise)),
+           "verdict": verdict(result),
            "method": "linearised at the match: what activations and stiffness factors can "
                      "absorb is projected out; thresholds from the model's own noisy "
                      "recordings; " + (
@@ -203,6 +206,8 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
                            + (f"{nl['attributed'][0]} lowers every trial's misfit beyond its "
                               "threshold." if nl["attributed"] else
                               "no candidate lowers every trial's misfit beyond its threshold."))
+    # last: it qualifies every sentence before it
+    out["verdict"] = cautioned(out["verdict"], result["attributed"], fitting_noise)
     section = ""
     if split:
         out["split"] = _split(matched, out_dir, split_draws, seed, progress)
