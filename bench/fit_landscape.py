@@ -11,8 +11,9 @@ the inputs refitted (the end-to-end configuration):
    end-to-end validation does; the same anneal on the video alone; and an anneal started
    near the truth (its activations moved by MOVE of each range, uniformly at random);
 3. the misfit along the straight line from each fit to the polished truth, split into its
-   video and plate rows: a barrier between the two is a separate local minimum, and the
-   split says which rows make it.
+   video and plate rows (the plate's first 30 ms, the landing, apart from the rest) with
+   the contact time: a barrier between the two is a separate local minimum, and the split
+   says which rows make it.
 
 Misfits are rms in noise floors over the compared rows (the annealed objective on video and
 plate adds the inputs' prior: "objective_video_and_plate"). Writes
@@ -63,23 +64,37 @@ def truth_of(folder: Path, trial: str) -> tuple[np.ndarray, tuple]:
     return load_activations(DATA / name.name), factors
 
 
+LANDING_S = 0.03  # the plate's first 30 ms: heel strike and forefoot landing
+
+
 class Split:
-    """The comparison's misfit of a parameter vector, all rows and video / plate apart."""
+    """The comparison's misfit of a parameter vector, all rows and video / plate apart (the
+    plate's landing window and the rest apart too), with the simulation's contact time."""
 
     def __init__(self, comp, sim):
         self.comp, self.sim = comp, sim
+        landing = comp.plate.t - comp.plate.touchdown_s < LANDING_S
+        self.landing = np.concatenate([landing, landing])  # x rows, then y rows
 
     def __call__(self, theta) -> dict:
         theta = np.asarray(theta, dtype=float)
         s = variant(self.sim, tuple(theta[N_CONTROLS:N_CONTROLS + N_FACTORS]), EffectSet(),
                     theta[N_CONTROLS + N_FACTORS:])
-        r = self.comp.residual(s, theta[:N_CONTROLS])
+        controls = s.feasible_controls(theta[:N_CONTROLS])
+        r = self.comp.residual(s, controls)
         if r is None:
-            return {"all": None, "video": None, "plate": None}
+            return dict.fromkeys(("all", "video", "plate", "plate_landing",
+                                  "plate_after_landing", "contact_time_s"))
         n = self.comp.n_video
-        return {"all": float(np.sqrt(np.mean(r**2))),
-                "video": float(np.sqrt(np.mean(r[:n]**2))),
-                "plate": float(np.sqrt(np.mean(r[n:]**2)))}
+        plate = r[n:]
+        return {"all": _rms(r), "video": _rms(r[:n]), "plate": _rms(plate),
+                "plate_landing": _rms(plate[self.landing]),
+                "plate_after_landing": _rms(plate[~self.landing]),
+                "contact_time_s": float(s.run(controls).contact_time_s)}
+
+
+def _rms(v: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(v**2)))
 
 
 def _theta(fit) -> np.ndarray:
@@ -158,8 +173,12 @@ def main(argv=None) -> int:
         print(f"  {key:38s} {_cells(result[key])}")
     for name, fit in result["fits"].items():
         print(f"  {name:38s} {_cells(fit)}  ({fit['seconds']:.0f} s)")
-        print("    line to the polished truth: " + "  ".join(
-            _cells(p) for p in fit["line_to_truth_polished"]))
+        line = fit["line_to_truth_polished"]
+        print("    line to the polished truth: " + "  ".join(_cells(p) for p in line))
+        print("    its plate, landing / after, and contact [ms]: " + "  ".join(
+            "-" if p["contact_time_s"] is None else
+            f"{p['plate_landing']:.1f} / {p['plate_after_landing']:.1f} "
+            f"{1000 * p['contact_time_s']:.1f}" for p in line))
     print(f"wrote {path}")
     return 0
 
