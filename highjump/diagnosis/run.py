@@ -103,9 +103,9 @@ def linearise_trials(matched, others, floor_draws: int, seed: int, progress=prin
 # basin"; plate matches polished with the inputs refitted): no-effect cases were named an
 # effect at the noise-only thresholds in 7 of 9, with the fitting noise in them in 2 of 9
 FITTING_NOISE_CAUTION = (
-    " Caution: these thresholds hold the recording's noise only, not the fits' own (a fit "
-    "stops in one of many valleys above the truth's level: with force plates at 3-5 noise "
-    "floors rms where the truth reaches 1.2-1.5); end to end, no-effect cases were named an "
+    " Caution: these thresholds hold the recording's noise only, not the fits' own (with "
+    "force plates a fit stops in one of many valleys, 3-5 noise floors rms where the truth "
+    "reaches 1.2-1.5); end to end, no-effect cases were named an "
     "effect at such thresholds in 7 of 9, with the fitting noise in them in 2 of 9. Pass "
     "--fitting-noise with the gap_rematch.json of a calibration run (highjump gap-validate "
     "--rematch --set calibration) before trusting the name.")
