@@ -99,16 +99,17 @@ def linearise_trials(matched, others, floor_draws: int, seed: int, progress=prin
     return JointLinearisation(lins, names)
 
 
-# measured end to end (docs/diagnosis.md, section "The matches are not in the recording's
-# basin"; plate matches polished with the inputs refitted): no-effect cases were named an
-# effect at the noise-only thresholds in 7 of 9, with the fitting noise in them in 2 of 9
+# measured end to end on the calibration set (docs/results/quick/gap_calibration: plates,
+# the matches annealed and polished on the compared channels, the inputs refitted): 4 of 5
+# no-effect cases named an effect at the noise-only thresholds, 2 of 5 with the other cases'
+# fitting noise in them
 FITTING_NOISE_CAUTION = (
     " Caution: these thresholds hold the recording's noise only, not the fits' own (with "
     "force plates a fit stops in one of many valleys, 3-5 noise floors rms where the truth "
-    "reaches 1.2-1.5); end to end, no-effect cases were named an "
-    "effect at such thresholds in 7 of 9, with the fitting noise in them in 2 of 9. Pass "
-    "--fitting-noise with the gap_rematch.json of a calibration run (highjump gap-validate "
-    "--rematch --set calibration) before trusting the name.")
+    "reaches 1.2-1.5); end to end, no-effect cases were named an effect at such thresholds "
+    "in 4 of 5, with the fitting noise in them in 2 of 5. Pass --fitting-noise with the "
+    "gap_rematch.json of a calibration run (highjump gap-validate --rematch --set "
+    "calibration) before trusting the name.")
 
 
 def cautioned(text: str, attributed, fitting_noise) -> str:
