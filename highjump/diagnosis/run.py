@@ -105,7 +105,7 @@ def linearise_trials(matched, others, floor_draws: int, seed: int, progress=prin
 # fitting noise in them
 FITTING_NOISE_CAUTION = (
     " Caution: these thresholds hold the recording's noise only, not the fits' own (with "
-    "force plates a fit stops in one of many valleys, 3-5 noise floors rms where the truth "
+    "force plates a fit stops in one of many valleys, 3-9 noise floors rms where the truth "
     "reaches 1.2-1.5); end to end, no-effect cases were named an effect at such thresholds "
     "in 4 of 5, with the fitting noise in them in 2 of 5. Pass --fitting-noise with the "
     "gap_rematch.json of a calibration run (highjump gap-validate --rematch --set "
