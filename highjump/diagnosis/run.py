@@ -100,14 +100,14 @@ def linearise_trials(matched, others, floor_draws: int, seed: int, progress=prin
 
 
 # measured end to end on the calibration set (docs/results/quick/gap_calibration: plates,
-# the matches annealed and polished on the compared channels, the inputs refitted): 4 of 5
-# no-effect cases named an effect at the noise-only thresholds, 2 of 5 with the other cases'
+# the matches annealed and polished on the compared channels, the inputs refitted): 4 of 6
+# no-effect cases named an effect at the noise-only thresholds, 2 of 6 with the other cases'
 # fitting noise in them
 FITTING_NOISE_CAUTION = (
     " Caution: these thresholds hold the recording's noise only, not the fits' own (with "
     "force plates a fit stops in one of many valleys, 3-9 noise floors rms where the truth "
     "reaches 1.2-1.5); end to end, no-effect cases were named an effect at such thresholds "
-    "in 4 of 5, with the fitting noise in them in 2 of 5. Pass --fitting-noise with the "
+    "in 4 of 6, with the fitting noise in them in 2 of 6. Pass --fitting-noise with the "
     "gap_rematch.json of a calibration run (highjump gap-validate --rematch --set "
     "calibration) before trusting the name.")
 
