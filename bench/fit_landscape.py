@@ -32,10 +32,9 @@ import numpy as np
 
 from highjump.diagnosis import input_nuisance
 from highjump.diagnosis.anneal_fit import ComparisonMisfit, anneal_fit
-from highjump.diagnosis.comparison import Comparison, variant
+from highjump.diagnosis.comparison import Comparison
 from highjump.diagnosis.polish import polish
 from highjump.diagnosis.run import trial_plate
-from highjump.effects import EffectSet
 from highjump.match.objective import read_recording
 from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS, load_activations
 from highjump.recording.synthesize import DATA
@@ -44,7 +43,6 @@ from highjump.runtime.model import CONTACT_FACTOR_SLOTS
 from highjump.studies.objectives import MatchedModel
 
 N_CONTROLS = len(LOWER_BOUNDS)
-N_FACTORS = len(CONTACT_FACTOR_SLOTS)
 N_INPUTS = input_nuisance.N_PARAMETERS
 
 
@@ -71,15 +69,14 @@ class Split:
     """The comparison's misfit of a parameter vector, all rows and video / plate apart (the
     plate's landing window and the rest apart too), with the simulation's contact time."""
 
-    def __init__(self, comp, sim):
-        self.comp, self.sim = comp, sim
-        landing = comp.plate.t - comp.plate.touchdown_s < LANDING_S
+    def __init__(self, misfit: ComparisonMisfit):
+        self.comp, self.misfit = misfit.comparison, misfit
+        landing = self.comp.plate.t - self.comp.plate.touchdown_s < LANDING_S
         self.landing = np.concatenate([landing, landing])  # x rows, then y rows
 
     def __call__(self, theta) -> dict:
         theta = np.asarray(theta, dtype=float)
-        s = variant(self.sim, tuple(theta[N_CONTROLS:N_CONTROLS + N_FACTORS]), EffectSet(),
-                    theta[N_CONTROLS + N_FACTORS:])
+        s = self.misfit.simulator(theta)  # theta's factors and inputs (the last one kept)
         controls = s.feasible_controls(theta[:N_CONTROLS])
         r = self.comp.residual(s, controls)
         if r is None:
@@ -116,7 +113,8 @@ def landscape(folder: Path, trial: str, evaluations: int, move: float = 0.05,
                                 plate=plate, inputs=True)
 
     comp, video = comparison(trial_plate(model)), comparison(None)
-    split, objective = Split(comp, sim), ComparisonMisfit(comp, sim, N_CONTROLS, True)
+    objective = ComparisonMisfit(comp, sim, N_CONTROLS, True)
+    split = Split(objective)
     truth, factors = truth_of(folder, trial)
     start = np.concatenate([sim.feasible_controls(truth), factors, np.zeros(N_INPUTS)])
     out = {"case": str(folder), "trial": trial, "evaluations": evaluations,
