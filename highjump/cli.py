@@ -9,6 +9,15 @@ from pathlib import Path
 from highjump import commands
 
 
+def _integrator_option(parser) -> None:
+    parser.add_argument("--integrator", choices=("rk4", "hybrid"), default="rk4",
+                        help="how the optimiser's simulations step: rk4 (default, the "
+                        "paper's reference) or hybrid (RK4 through contact events, an RKC2 step "
+                        "over 1.2 ms where the contact is quiet: about 1.8x fewer right-hand "
+                        "sides, peak height within 0.6 mm of RK4 at 0.05 ms on the shipped "
+                        "results; the results written are re-simulated with RK4)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="highjump",
@@ -98,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="match the model plus this effect, MAGNITUDE 0..1 across its "
                      "realistic range (repeatable; `highjump effects`): how far the gap "
                      "shrinks once the effect is in")
+    _integrator_option(mat)
     mat.add_argument("--resume", action="store_true",
                      help="continue the unfinished run in --out's checkpoint.json")
     mat.add_argument("--fresh", action="store_true",
@@ -159,6 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     side.add_argument("--scheduler", metavar="ADDRESS",
                       help="run the three runs on the Dask scheduler at ADDRESS, e.g. "
                       "tcp://host:8786 (docs/scale_out.md)")
+    _integrator_option(opt)
     opt.add_argument("--resume", action="store_true",
                      help="continue unfinished runs from their checkpoints")
     opt.add_argument("--fresh", action="store_true",

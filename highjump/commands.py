@@ -145,7 +145,7 @@ def match(args) -> int:
     summary = run_match(args.recording, out_dir=args.out, budget=args.budget, seed=args.seed,
                         workers=args.workers, resume=args.resume, start=args.start,
                         progress=not args.no_progress, fresh=args.fresh, effects=effects,
-                        force_plate=plate)
+                        force_plate=plate, integrator=args.integrator)
     label = " (SYNTHETIC recording)" if summary["synthetic_recording"] else ""
     print(f"recording: {summary['recording']}{label}")
     if summary["score_pct"] is None:
@@ -173,6 +173,9 @@ def match(args) -> int:
 
 def optimise(args) -> int:
     if args.restart or args.restart_from:  # --restart-from implies --restart
+        if args.integrator != "rk4":
+            raise ValueError("a restart anneals with RK4 (the study's reference): "
+                             "--integrator is for the study's own runs")
         if args.side_by_side or args.scheduler:
             raise ValueError("a restart is one run: --side-by-side and --scheduler are for "
                              "the study's three runs")
@@ -187,7 +190,8 @@ def optimise(args) -> int:
                           results=args.results, progress=not args.no_progress,
                           repeat_evaluations=args.repeat_evaluations,
                           optimiser=args.optimiser, fresh=args.fresh,
-                          force_limit_bw=args.force_limit_bw, client=client)
+                          force_limit_bw=args.force_limit_bw, client=client,
+                          integrator=args.integrator)
     except (SweepFailed, SchedulerUnreachable) as err:
         print(f"highjump: error: {err}", file=sys.stderr)
         return 2

@@ -223,6 +223,10 @@ def stage_values(sim, histories: dict, evaluate, n_out: int):
     in force during it; checks that the replay gives back the recorded auxiliaries and the
     next stored state. Returns (step h, values (n_steps + 1, 4, n_out)); the last row holds
     the end state's values at stage 0 only."""
+    if np.any(histories.get("interpolated", False)):
+        raise ValueError("a stage quadrature (energy budget, rotation sources) replays the "
+                         "run's RK4 steps, and this run has hybrid (RKC2) steps with "
+                         "interpolated rows: simulate it with integrator='rk4'")
     t, state, aux = histories["time_s"], histories["state"], histories["aux"]
     if len(t) < 2:
         raise ValueError("a stage quadrature needs at least one integration step of histories")

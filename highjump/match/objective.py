@@ -69,13 +69,15 @@ class MatchObjective:
     simulated by the paper's model plus `effects` (none by default)."""
 
     def __init__(self, recording_path, athlete_path=None, step_s: float = DEFAULT_STEP_S,
-                 effects: EffectSet | None = None, force_plate=None, reuse: bool = True):
+                 effects: EffectSet | None = None, force_plate=None, reuse: bool = True,
+                 integrator: str = "rk4"):
         self.recording_path = str(recording_path)
         self.reuse = reuse  # runs start from recent runs' stored starts (exact)
         self.force_plate = None if force_plate is None else str(force_plate)
         self._plate = None
         self.athlete_path = None if athlete_path is None else str(athlete_path)
         self.step_s = step_s
+        self.integrator = integrator  # highjump.runtime.integrator.SCHEMES
         self.effects = effects if effects is not None else EffectSet()
         self._built = None
 
@@ -93,7 +95,8 @@ class MatchObjective:
                 {"touchdown": flight_touchdown_conditions(processed)}, self.recording_path)
             td["source"] = f"flight frames up to touchdown of {self.recording_path}"
             sim = Scenario(athlete, td, processed.prescribed_motion(), effects=self.effects,
-                           step_s=self.step_s, reuse=self.reuse).simulator()
+                           step_s=self.step_s, reuse=self.reuse,
+                           integrator=self.integrator).simulator()
             self._built = (sim, processed, target_from(processed))
             if self.force_plate is not None:
                 from highjump.checks.audit import body_weight_n

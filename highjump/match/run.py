@@ -38,18 +38,23 @@ def start_point(activations_path=None) -> np.ndarray:
 
 def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quick", seed=0,
               workers=1, resume=False, start=None, progress=True, athlete=None,
-              fresh=False, effects=None, evaluations=None, force_plate=None) -> dict:
+              fresh=False, effects=None, evaluations=None, force_plate=None,
+              integrator="rk4") -> dict:
     """Anneal the match; refuses to start over on an unfinished checkpoint unless `fresh`.
     `effects` (an EffectSet) are added to the paper's model; the summary names them, so the
     matched model of the studies and the diagnosis is rebuilt with them. `evaluations` caps
     the budget's schedule (tests of the pipeline). `force_plate`: the trial's force plate
     CSV; its ground force joins the score (highjump.match.score). `workers` > 1 evaluates
     the annealer's speculative trials on a pool of processes: the same result, but with the
-    reuse of stored starts one process is faster (README, Speed) and leaves a core free."""
+    reuse of stored starts one process is faster (README, Speed) and leaves a core free.
+    `integrator` "hybrid": the annealer's simulations step by the hybrid scheme
+    (highjump.runtime.integrator); the outputs are written from an RK4 simulation of its
+    result (the hybrid's score kept as `annealed_score_pct_hybrid`)."""
     out = Path(out_dir)
     refuse_to_overwrite([out / "checkpoint.json"], resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
-    objective = MatchObjective(recording, athlete, effects=effects, force_plate=force_plate)
+    objective = MatchObjective(recording, athlete, effects=effects, force_plate=force_plate,
+                               integrator=integrator)
     objective.build()  # a bad recording or athlete file fails here, with its message
     x0 = start_point(start)
     settings = BUDGETS[budget].settings(
@@ -70,7 +75,11 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
         if close:
             close()
     elapsed = time.perf_counter() - began
-    return write_outputs(objective, result.x, out, {
+    extra = {"integrator": integrator}
+    if integrator != "rk4":
+        extra["annealed_score_pct_hybrid"] = -float(result.f)
+        objective = MatchObjective(recording, athlete, effects=effects, force_plate=force_plate)
+    return write_outputs(objective, result.x, out, {**extra,
         "budget": budget, "seed": seed, "evaluations": result.nfev,
         "wasted_speculative_evaluations": result.n_wasted, "termination": result.termination,
         "minutes": elapsed / 60.0, "workers": workers})

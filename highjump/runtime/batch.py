@@ -16,7 +16,7 @@ from numba import njit, prange
 
 from highjump.runtime.dynamics import N_AUX, N_STATE, new_work_arrays
 from highjump.runtime.model import PackedModel
-from highjump.runtime.prefix_cache import StoredRun, TrajectoryCache, model_signature
+from highjump.runtime.prefix_cache import StoredRun, TrajectoryCache
 from highjump.runtime.simulation import (
     N_TAKEOFF_OUTPUTS,
     STATUS,
@@ -38,7 +38,7 @@ BLOCK = 64  # rows whose histories exist at once (about 0.8 MB each)
 
 @njit(parallel=True, cache=True)
 def _takeoff_batch(controls, model, dt, max_depth, n0, preset, hist_y, hist_aux, hist_anchor,
-                   out):
+                   scheme, coef, hist_ctl, out):
     """One takeoff per row of `controls`, from step n0[i] of its histories (state and anchors
     there filled in); preset[i] >= 0: the row is a stored run, its status preset[i] at n0[i]."""
     for i in prange(controls.shape[0]):
@@ -54,7 +54,8 @@ def _takeoff_batch(controls, model, dt, max_depth, n0, preset, hist_y, hist_aux,
             status, n = preset[i], n0[i]
         else:
             status, n = _integrate(hist_y[i, n0[i]].copy(), m, x, dt, max_depth, work, stages,
-                                   hist_y[i], hist_aux[i], hist_anchor[i], n0[i])
+                                   hist_y[i], hist_aux[i], hist_anchor[i], n0[i], scheme,
+                                   coef, hist_ctl[i])
         out[i, :] = np.nan
         out[i, STATUS_COL] = status
         out[i, STEPS_COL] = n
@@ -95,18 +96,21 @@ class BatchSimulator:
         hist_y = np.empty((m, n_steps + 1, N_STATE))
         hist_aux = np.empty((m, n_steps + 1, N_AUX))
         hist_anchor = np.empty((m, n_steps + 1, 2))
+        hist_ctl = np.empty((m, n_steps + 1, 2))
         hist_y[:, 0] = Y0
         hist_anchor[:, 0] = (np.nan, heel_x)
+        hist_ctl[:, 0] = (0.0, np.nan)
         n0 = np.zeros(m, dtype=np.int64)
         preset = np.full(m, -1, dtype=np.int64)
         packed = sim.model.packed()
         sig = None
         if self.cache is not None:
-            sig = model_signature(packed, sim.step_s, sim.max_depth_m)
+            sig = sim.signature(packed)
             for i in range(m):
                 stored, n0[i] = self.cache.best_start(X[i], Y0[i], sig, sim.step_s)
                 if stored is not None:
-                    copy_start(stored, n0[i], hist_y[i], hist_aux[i], hist_anchor[i])
+                    copy_start(stored, n0[i], hist_y[i], hist_aux[i], hist_anchor[i],
+                               hist_ctl[i])
                     if n0[i] == stored.n:
                         preset[i] = stored.status
         out = np.empty((m, OUTPUTS_COL + N_TAKEOFF_OUTPUTS))
@@ -115,7 +119,7 @@ class BatchSimulator:
             numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
         try:
             _takeoff_batch(X, packed, sim.step_s, sim.max_depth_m, n0, preset, hist_y,
-                           hist_aux, hist_anchor, out)
+                           hist_aux, hist_anchor, *sim._scheme_arrays, hist_ctl, out)
         finally:
             numba.set_num_threads(previous)
         if self.cache is not None:
@@ -123,7 +127,8 @@ class BatchSimulator:
                 n = int(out[i, STEPS_COL])
                 self.cache.add(StoredRun(X[i], Y0[i], sig, int(out[i, STATUS_COL]), n,
                                          hist_y[i, :n + 1].copy(), hist_aux[i, :n + 1].copy(),
-                                         hist_anchor[i, :n + 1].copy()))
+                                         hist_anchor[i, :n + 1].copy(),
+                                         hist_ctl[i, :n + 1].copy()))
             for i in range(m):
                 self.cache.count(int(n0[i]), int(out[i, STEPS_COL]))
         return [self._result(row, sim.step_s, sim.model.gravity) for row in out]

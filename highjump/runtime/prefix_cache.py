@@ -11,8 +11,15 @@ the cache is on (tests/test_prefix_cache.py). A run whose controls change nothin
 stored run's takeoff (a fall after takeoff) is that run.
 
 A stored run is used only for the same initial state and the same model arrays (contact,
-generators, segment parameters, prescribed motion, effects, step, depth bound): a match's
-stiffness factors, which change the contact, start from touchdown.
+generators, segment parameters, prescribed motion, effects, step, depth bound, step scheme):
+a match's stiffness factors, which change the contact, start from touchdown.
+
+With the hybrid step scheme (highjump.runtime.integrator) a run starts at the start of the
+coarse step that holds the first changed step, never inside one, with the scheme's state
+stored there, so it takes the same steps as a full run. The stage times of a coarse step lie
+inside its span, whose fine steps' sample times (start, middle, end) are checked: exact for
+any change whose activations differ for at least half a step, as every change of a Figure 2
+profile's parameters does (a ramp moved or reshaped differs over its whole ramp).
 """
 
 from __future__ import annotations
@@ -96,6 +103,7 @@ class StoredRun:
     hist_y: np.ndarray
     hist_aux: np.ndarray
     hist_anchor: np.ndarray
+    hist_ctl: np.ndarray | None = None  # the step scheme's state; NaN: inside a coarse step
 
 
 def model_signature(packed, dt: float, max_depth: float) -> np.ndarray:
@@ -135,6 +143,9 @@ class TrajectoryCache:
             if k != fewest:
                 continue
             n = first_changed_step(run.controls, controls, dt, run.n)
+            if run.hist_ctl is not None:  # a run starts at the start of a coarse step
+                while n > 0 and np.isnan(run.hist_ctl[n, 0]):
+                    n -= 1
             if n > best_n or best is None:
                 best, best_n = run, n
             if n == run.n:

@@ -37,6 +37,7 @@ class Scenario:
     effects: EffectSet = field(default_factory=EffectSet)
     step_s: float = DEFAULT_STEP_S
     reuse: bool = True  # runs start from recent runs' stored starts (exact; off: benchmarks)
+    integrator: str = "rk4"  # or "hybrid" (highjump.runtime.integrator.StepScheme)
 
     def simulator(self) -> Simulator:
         athlete = (self.athlete if isinstance(self.athlete, Athlete)
@@ -50,4 +51,5 @@ class Scenario:
         model = build_model(athlete, prescribed, eom, self.effects)
         if self.contact_factors:
             model.set_contact_factors(self.contact_factors)
-        return Simulator(model, td, step_s=self.step_s, athlete=athlete, reuse=self.reuse)
+        return Simulator(model, td, step_s=self.step_s, athlete=athlete, reuse=self.reuse,
+                         integrator=self.integrator)

@@ -18,7 +18,7 @@ from highjump.generated import full as eom
 from highjump.physics import forces, prescribed
 from highjump.physics.activation import activation_levels
 from highjump.runtime.dynamics import N_AUX, N_STATE, NQ, Workspace, rhs
-from highjump.runtime.integrator import Stages, rk4_step
+from highjump.runtime.integrator import Stages, StepScheme, rk4_step, rkc_step, step_scheme
 from highjump.runtime.model import ModelArrays
 from highjump.runtime.prefix_cache import StoredRun, TrajectoryCache, model_signature
 from highjump.runtime.touchdown import INITIAL_LEVELS, feasible_controls, initial_state
@@ -44,22 +44,55 @@ STATUS = {
 
 @njit(cache=True)
 def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux, hist_anchor,
-               n0):
+               n0, scheme, coef, hist_ctl):
     """`_step_until_takeoff`, and the anchors at its last state into hist_anchor."""
     status, n = _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
-                                    hist_aux, hist_anchor, n0)
+                                    hist_aux, hist_anchor, n0, scheme, coef, hist_ctl)
     hist_anchor[n, 0] = model.anchors[0]
     hist_anchor[n, 1] = model.anchors[1]
     return status, n
 
 
 @njit(cache=True)
+def _after_step(y, model, t1, max_depth, r, kin, free_foot):
+    """The failure status of the state y at t1, or -1 if it may go on (kin and r then hold
+    its contact kinematics and prescribed motion)."""
+    for i in range(y.shape[0]):
+        if not math.isfinite(y[i]):
+            return NOT_FINITE
+    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t1, r)
+    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin)
+    if kin[1] < -max_depth or kin[5] < -max_depth:
+        return TOO_DEEP
+    eom.free_foot_heights(y[:NQ], y[NQ:2 * NQ], r, model.p, free_foot)
+    if free_foot[0] < 0.0 or free_foot[1] < 0.0:
+        return FREE_FOOT_DOWN
+    return -1
+
+
+@njit(cache=True)
+def _same_anchor(a, b):
+    return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+@njit(cache=True)
 def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux,
-                        hist_anchor, n0):
+                        hist_anchor, n0, scheme, coef, hist_ctl):
     """Step from step `n0` (y and the model's anchors as they were there) until takeoff;
     returns (status, step index of takeoff or of the failure). Each step's start state and
-    contact anchors go to hist_y and hist_anchor, its auxiliaries to hist_aux, so a later run
-    can start from any stored step (highjump.runtime.prefix_cache).
+    contact anchors go to hist_y and hist_anchor, its auxiliaries to hist_aux, and the step
+    scheme's state (fine steps without a contact event so far, the total vertical force after
+    the last step) to hist_ctl, so a later run can start from any stored step
+    (highjump.runtime.prefix_cache).
+
+    scheme = StepScheme.arrays()[0]: with coarse = 1, RK4 at dt throughout. Otherwise (the
+    hybrid) an RKC2 step (coef) over `coarse` steps is tried once `quiet_steps` fine steps in
+    a row have changed no contact anchor (no point landing, lifting or sliding) and moved the
+    total vertical ground force by at most force_change_n each; a coarse step after which an
+    anchor would change, or that fails, is undone and the same span taken by RK4 steps, so
+    every contact event and the takeoff are resolved at dt. The rows inside a coarse step hold
+    the state interpolated linearly and the auxiliaries of its start, and are marked NaN in
+    hist_ctl: no later run starts from them.
 
     Takeoff is the end of the first step after which neither foot point is in the ground
     (both at or above it) and neither is moving down: the foot has left the ground and is
@@ -72,34 +105,71 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     The free foot has no ground contact: a run whose free toe or heel reaches the ground
     stops (FREE_FOOT_DOWN), so no result swings it through the floor.
     """
-    p, contact, anchors = model.p, model.contact, model.anchors
-    pp_breaks, pp_coefs, pp_n = model.pp_breaks, model.pp_coefs, model.pp_n
+    contact, anchors = model.contact, model.anchors
     r, kin = work[2], work[4]
     f = np.empty(4)
     free_foot = np.empty(2)
+    before = np.empty(2)
+    y_start = np.empty(y.shape[0])
+    coarse, quiet_needed, force_change = int(scheme[0]), scheme[1], scheme[2]
+    quiet, fy_last = hist_ctl[n0, 0], hist_ctl[n0, 1]
     max_steps = hist_y.shape[0] - 1
-    for n in range(n0, max_steps):
+    n = n0
+    while n < max_steps:
         t = n * dt
         hist_y[n] = y
         hist_anchor[n, 0] = anchors[0]
         hist_anchor[n, 1] = anchors[1]
+        hist_ctl[n, 0] = quiet
+        hist_ctl[n, 1] = fy_last
+        if coarse > 1 and quiet >= quiet_needed and n + coarse <= max_steps:
+            y_start[:] = y
+            before[0], before[1] = anchors[0], anchors[1]
+            accept = rkc_step(t, y, coarse * dt, coef, model, controls, work, stages,
+                              hist_aux[n])
+            accept = accept and _after_step(y, model, t + coarse * dt, max_depth, r, kin,
+                                            free_foot) < 0
+            if accept:
+                accept = forces.update_anchors(kin, anchors, contact, f)  # still in the ground
+                for c in range(2):
+                    accept = accept and _same_anchor(before[c], anchors[c])
+            if accept:
+                for k in range(1, coarse):
+                    w = k / coarse
+                    for i in range(y.shape[0]):
+                        hist_y[n + k, i] = (1.0 - w) * y_start[i] + w * y[i]
+                    hist_aux[n + k] = hist_aux[n]
+                    hist_anchor[n + k, 0] = anchors[0]
+                    hist_anchor[n + k, 1] = anchors[1]
+                    hist_ctl[n + k, 0] = np.nan
+                    hist_ctl[n + k, 1] = np.nan
+                fy_last = f[1] + f[3]
+                n += coarse
+                continue
+            y[:] = y_start  # undone: the span in fine steps
+            anchors[0], anchors[1] = before[0], before[1]
+            quiet = 0.0
         if not rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n]):
             hist_y[n + 1] = np.nan  # the step has no result (the solve left udot unset)
             return NOT_POSITIVE_DEFINITE, n + 1
         hist_y[n + 1] = y
-        for i in range(y.shape[0]):
-            if not math.isfinite(y[i]):
-                return NOT_FINITE, n + 1
-        prescribed.evaluate_all(pp_breaks, pp_coefs, pp_n, t + dt, r)
-        eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, p, kin)
-        if kin[1] < -max_depth or kin[5] < -max_depth:
-            return TOO_DEEP, n + 1
-        eom.free_foot_heights(y[:NQ], y[NQ:2 * NQ], r, p, free_foot)
-        if free_foot[0] < 0.0 or free_foot[1] < 0.0:
-            return FREE_FOOT_DOWN, n + 1
+        status = _after_step(y, model, t + dt, max_depth, r, kin, free_foot)
+        if status >= 0:
+            return status, n + 1
+        before[0], before[1] = anchors[0], anchors[1]
         in_ground = forces.update_anchors(kin, anchors, contact, f)
         if not in_ground and kin[3] >= 0.0 and kin[7] >= 0.0:  # out and moving away
+            hist_ctl[n + 1, 0], hist_ctl[n + 1, 1] = 0.0, f[1] + f[3]
             return TAKEOFF, n + 1
+        fy = f[1] + f[3]
+        eventful = not (_same_anchor(before[0], anchors[0])
+                        and _same_anchor(before[1], anchors[1]))
+        if eventful or not abs(fy - fy_last) <= force_change:
+            quiet = 0.0
+        else:
+            quiet += 1.0
+        fy_last = fy
+        n += 1
     return NO_TAKEOFF, max_steps
 
 
@@ -198,10 +268,11 @@ def _remember(memo: dict, key: bytes, compute, size: int = 16):
     return memo[key]
 
 
-def copy_start(stored: StoredRun, n0: int, hist_y, hist_aux, hist_anchor) -> None:
+def copy_start(stored: StoredRun, n0: int, hist_y, hist_aux, hist_anchor, hist_ctl) -> None:
     """A stored run's first n0 steps into a run's histories (all of it when n0 = stored.n)."""
     hist_y[:n0 + 1] = stored.hist_y[:n0 + 1]
     hist_anchor[:n0 + 1] = stored.hist_anchor[:n0 + 1]
+    hist_ctl[:n0 + 1] = stored.hist_ctl[:n0 + 1]
     k = n0 + 1 if n0 == stored.n else n0
     hist_aux[:k] = stored.hist_aux[:k]
 
@@ -211,11 +282,13 @@ class Simulator:
 
     `reuse` (default): a run starts from the stored start of a recent run it shares
     (highjump.runtime.prefix_cache); the results are the same to the last bit either way.
+    `integrator`: "rk4" (default) or "hybrid" (highjump.runtime.integrator.StepScheme).
     """
 
     def __init__(self, model: ModelArrays, touchdown: dict, step_s: float = DEFAULT_STEP_S,
                  max_time_s: float = DEFAULT_MAX_TIME_S,
-                 max_depth_m: float = DEFAULT_MAX_DEPTH_M, athlete=None, reuse: bool = True):
+                 max_depth_m: float = DEFAULT_MAX_DEPTH_M, athlete=None, reuse: bool = True,
+                 integrator: str | StepScheme = "rk4"):
         lo, hi = STEP_RANGE_S
         if not (isinstance(step_s, int | float) and lo <= step_s <= hi):
             raise ValueError(f"integration step {step_s!r} s is outside {lo:g} to {hi:g} s "
@@ -225,10 +298,14 @@ class Simulator:
         self.touchdown = touchdown
         self.step_s = step_s
         self.max_depth_m = max_depth_m
+        self.scheme = integrator if isinstance(integrator, StepScheme) else step_scheme(
+            integrator)
+        self._scheme_arrays = self.scheme.arrays()
         n_steps = int(math.ceil(max_time_s / step_s))
         self.hist_y = np.zeros((n_steps + 1, N_STATE))
         self.hist_aux = np.zeros((n_steps + 1, N_AUX))
         self.hist_anchor = np.zeros((n_steps + 1, 2))
+        self.hist_ctl = np.zeros((n_steps + 1, 2))  # the step scheme's state (_step_until_takeoff)
         self.work = Workspace()
         self.stages = Stages(N_STATE)
         # the start of the last runs, reused where new controls leave it unchanged (exact)
@@ -272,6 +349,7 @@ class Simulator:
         model = self.model
         self.hist_y[0] = y0
         self.hist_anchor[0] = (np.nan, self._heel_x(y0))  # the heel touches down at t = 0
+        self.hist_ctl[0] = (0.0, np.nan)  # no quiet step yet
         work = self.work.arrays()
         packed = model.packed()
         status, n = self._steps(controls, y0, packed, work)
@@ -294,25 +372,34 @@ class Simulator:
         sig = None
         n0, status = 0, None
         if self.cache is not None:
-            sig = model_signature(packed, self.step_s, self.max_depth_m)
+            sig = self.signature(packed)
             stored, n0 = self.cache.best_start(controls, y0, sig, self.step_s)
             if stored is not None:
-                copy_start(stored, n0, self.hist_y, self.hist_aux, self.hist_anchor)
+                copy_start(stored, n0, self.hist_y, self.hist_aux, self.hist_anchor,
+                           self.hist_ctl)
                 if n0 == stored.n:
                     status = stored.status
         self.model.anchors[:] = self.hist_anchor[n0]
         if status is None:
             status, n = _integrate(self.hist_y[n0].copy(), packed, controls, self.step_s,
                                    self.max_depth_m, work, self.stages.arrays(), self.hist_y,
-                                   self.hist_aux, self.hist_anchor, n0)
+                                   self.hist_aux, self.hist_anchor, n0, *self._scheme_arrays,
+                                   self.hist_ctl)
         else:
             n = n0
         if self.cache is not None:  # (row n of hist_aux is written by run(), never reused)
             self.cache.count(n0, n)
             self.cache.add(StoredRun(controls.copy(), y0.copy(), sig, status, n,
                                      self.hist_y[:n + 1].copy(), self.hist_aux[:n + 1].copy(),
-                                     self.hist_anchor[:n + 1].copy()))
+                                     self.hist_anchor[:n + 1].copy(),
+                                     self.hist_ctl[:n + 1].copy()))
         return status, n
+
+    def signature(self, packed) -> np.ndarray:
+        """What a stored run must share with a new one besides controls and start
+        (prefix_cache.model_signature, and the step scheme)."""
+        return np.concatenate([model_signature(packed, self.step_s, self.max_depth_m),
+                               self._scheme_arrays[0]])
 
     def _heel_x(self, y):
         kin = np.zeros(8)
@@ -322,5 +409,8 @@ class Simulator:
 
     def _histories(self, n: int) -> dict:
         t = np.arange(n + 1) * self.step_s
-        return {"time_s": t, "state": self.hist_y[: n + 1].copy(),
-                "aux": self.hist_aux[: n + 1].copy()}
+        out = {"time_s": t, "state": self.hist_y[: n + 1].copy(),
+               "aux": self.hist_aux[: n + 1].copy()}
+        if self.scheme.coarse > 1:  # rows inside a coarse step: interpolated (see the kernel)
+            out["interpolated"] = np.isnan(self.hist_ctl[: n + 1, 0])
+        return out

@@ -108,12 +108,13 @@ class MatchedModel:
 
     def __init__(self, match_summary_path, step_s: float | None = None, effects=None,
                  force_limit_bw: float | None = None, am_target_kg_m2_s: float | None = None,
-                 reuse: bool = True):
+                 reuse: bool = True, integrator: str = "rk4"):
         if force_limit_bw is not None and not force_limit_bw > 0:
             raise ValueError(f"force limit {force_limit_bw!r} body weights: expected a "
                              "positive number (or none)")
         self.force_limit_bw = force_limit_bw
         self.reuse = reuse  # start runs from recent runs' stored starts (exact; for benchmarks)
+        self.integrator = integrator  # "rk4" or "hybrid" (highjump.runtime.integrator)
         self.am_target_kg_m2_s = am_target_kg_m2_s  # None: the recording's (the paper's)
         self._body_weight_n = None
         path = Path(match_summary_path)
@@ -133,7 +134,8 @@ class MatchedModel:
         kwargs = {} if step_s is None else {"step_s": step_s}
         if summary.get("force_plate"):  # the match's score had the plate's component
             kwargs["force_plate"] = summary["force_plate"]
-        self._match = MatchObjective(self.recording, effects=effects, reuse=reuse, **kwargs)
+        self._match = MatchObjective(self.recording, effects=effects, reuse=reuse,
+                                     integrator=integrator, **kwargs)
         self._ready = False
         self._batch = None
 

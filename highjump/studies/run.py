@@ -87,20 +87,25 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
               workers=2, resume=False, results=RESULTS, progress=True,
               repeat_evaluations: int | None = None, evaluations: int | None = None,
               optimiser: str = "anneal", fresh: bool = False,
-              force_limit_bw: float | None = None, client=None) -> dict:
+              force_limit_bw: float | None = None, client=None,
+              integrator: str = "rk4") -> dict:
     """Optimisation `kind` and its two repeats with the registered `optimiser`
     (highjump.optimise.registry: "anneal" the paper's, "cmaes", ...) built for `budget`; the
     repeats differ by start, seed and parameter order (for an optimiser that uses one).
     `force_limit_bw`: also penalise a peak vertical ground force above that many body weights
     (highjump.studies.objectives; not in the paper). `client` (a Dask client): the three runs
     go to its workers as independent tasks, each on one core (highjump.distribute; the
-    results are the same: an annealing run does not depend on its batch size)."""
+    results are the same: an annealing run does not depend on its batch size).
+    `integrator` "hybrid": the optimisers' simulations step by the hybrid scheme
+    (highjump.runtime.integrator); every run's point is then scored again with RK4, the
+    summary's heights and objectives are RK4's and the best run is chosen by them (the
+    hybrid's objective kept beside, `objective_hybrid_m`)."""
     chosen = optimiser_named(optimiser)
     out = study_dir(kind, results)
     checkpoints = {name: out / f"{name}{chosen.checkpoint_suffix}" for name in RUN_NAMES}
     refuse_to_overwrite(checkpoints.values(), resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
-    model = MatchedModel(match_summary, force_limit_bw=force_limit_bw)
+    model = MatchedModel(match_summary, force_limit_bw=force_limit_bw, integrator=integrator)
     _ = model.simulator  # a bad match summary or recording fails here, with its message
     n = len(ACTIVATION_PARAMETER_NAMES)
     orders = {"main": None, "repeat_a": list(range(n))[::-1],
@@ -126,11 +131,18 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
             evaluator.close()
     else:
         runs = _runs_on(client, specs, model, out, resume, progress)
+    if integrator != "rk4":
+        model = MatchedModel(match_summary, force_limit_bw=force_limit_bw)
+        for r in runs.values():
+            r["objective_hybrid_m"] = r["objective_m"]
+            r.update(evaluate_point(model, kind, np.array(r["x"])))
+            r["objective_m"] = (r["perturbed_mean_score_m"] if kind == 4
+                                else r["nominal"]["score_m"])
     best = max(runs, key=lambda r: runs[r]["objective_m"])
     heights = [r["nominal"]["peak_height_m"] for r in runs.values()]
     summary = {
         "optimisation": kind, "description": DESCRIPTIONS[kind], "budget": budget,
-        "optimiser": optimiser, "force_limit_bw": force_limit_bw,
+        "optimiser": optimiser, "force_limit_bw": force_limit_bw, "integrator": integrator,
         "seed": seed, "match_summary": str(match_summary),
         **best_fields(model, runs, best),
         "repeat_spread_peak_height_m": float(max(heights) - min(heights)),
@@ -191,11 +203,13 @@ def _runs_on(client, specs, model, out: Path, resume: bool, progress: bool) -> d
 
 
 def problem_tag(match_summary, model: MatchedModel) -> str:
-    """What a study's checkpoints belong to: the match, the step and the force limit, so a
-    rerun match or another limit refuses stale checkpoints."""
+    """What a study's checkpoints belong to: the match, the step, the force limit and the
+    step scheme, so a rerun match or another limit refuses stale checkpoints."""
+    scheme = model.simulator.scheme.name
     return hashlib.sha256(Path(match_summary).read_bytes()
                           + repr(model.simulator.step_s).encode()
-                          + repr(model.force_limit_bw).encode()).hexdigest()[:16]
+                          + repr(model.force_limit_bw).encode()
+                          + (b"" if scheme == "rk4" else scheme.encode())).hexdigest()[:16]
 
 
 def run_record(model: MatchedModel, kind: int, res, seconds: float) -> dict:

@@ -1,0 +1,146 @@
+"""The hybrid step scheme (highjump.runtime.integrator): RKC2's coefficients against the method's
+analytic properties, its takeoffs against fine-step RK4, and the stored-start reuse still
+exact with it."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from highjump.checks.energy import energy_budget
+from highjump.physics.activation import load_activations
+from highjump.runtime.batch import BatchSimulator
+from highjump.runtime.integrator import SCHEMES, rkc_coefficients, step_scheme
+from highjump.runtime.simulation import Simulator
+from highjump.studies.objectives import MatchedModel
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
+STANDARD = RESULTS / "standard"
+NAMES = ("match", "opt1", "opt2", "opt3", "opt4")
+
+
+def _amplification(z: complex, s: int) -> complex:
+    """RKC2's stability function R(z): one step of y' = lambda y from y = 1, z = h lambda."""
+    coef = rkc_coefficients(s)[0]
+    y0, y2, y1 = 1.0, 1.0, 1.0 + coef[3, 1] * z
+    for j in range(2, s + 1):
+        mu, nu, mu_t, gamma_t = coef[1:, j]
+        y2, y1 = y1, (1 - mu - nu) * y0 + mu * y1 + nu * y2 + mu_t * z * y1 + gamma_t * z * y0
+    return y1
+
+
+@pytest.mark.parametrize("s", [2, 4, 5, 8])
+def test_rkc2_is_second_order_and_stable_to_its_bound(s):
+    beta = rkc_coefficients(s)[1]
+    # the real stability interval: about (2/3)(s^2 - 1)(1 - 2 eps / 15) with damping eps = 2/13
+    # (Verwer, Sommeijer & Hundsdorfer 2004, J Comput Phys 201, 61-79, eq. 2.11)
+    assert beta == pytest.approx(2 / 3 * (s * s - 1) * (1 - 2 / 15 * 2 / 13), rel=0.01)
+    for z in np.linspace(-beta, 0.0, 401):
+        assert abs(_amplification(z, s)) <= 1.0 + 1e-12
+    assert abs(_amplification(-1.1 * beta, s)) > 1.0  # and not much beyond it
+    # local error of order 3: halving z divides R(z) - exp(z) by about 8
+    e1, e2 = (abs(_amplification(z, s) - math.exp(z)) for z in (-0.02, -0.01))
+    assert 7.5 < e1 / e2 < 8.5
+    c = rkc_coefficients(s)[0][0]
+    assert c[s] == pytest.approx(1.0) and np.all((c >= 0) & (c <= 1 + 1e-12))
+
+
+def test_an_unknown_scheme_is_refused_by_name():
+    with pytest.raises(ValueError, match="'rk5'.*hybrid"):
+        step_scheme("rk5")
+    assert SCHEMES["rk4"].coarse == 1
+
+
+@pytest.fixture(scope="module")
+def standard():
+    model = MatchedModel(STANDARD / "match_summary.json")
+    controls = {n: model.match_parameters if n == "match"
+                else load_activations(STANDARD / f"{n}_activations.toml") for n in NAMES}
+    return model, controls
+
+
+def _simulator(model, step_s=None, integrator="rk4", reuse=True):
+    sim = model.simulator
+    return Simulator(sim.model, sim.touchdown, step_s=step_s or sim.step_s, athlete=sim.athlete,
+                     reuse=reuse, integrator=integrator)
+
+
+def test_hybrid_takeoffs_agree_with_fine_rk4(standard):
+    """The shipped standard match and optima: peak height within 1 mm of RK4 at 0.05 ms (the
+    issue's accuracy goal; RK4 at the default 0.4 ms is within 0.6), the contact time and the
+    peak ground force as RK4 at the same step gives them (events are taken by RK4), and most
+    of the contact in coarse steps."""
+    model, controls = standard
+    fine, rk4, hybrid = (_simulator(model, 5e-5), _simulator(model),
+                         _simulator(model, integrator="hybrid"))
+    for name, x in controls.items():
+        ref, a, b = fine.run(x, keep_histories=False), rk4.run(x), hybrid.run(x)
+        assert ref.ok and a.ok and b.ok, name
+        assert abs(b.peak_height_m - ref.peak_height_m) < 1e-3, name
+        assert abs(b.contact_time_s - a.contact_time_s) <= 1.01 * rk4.step_s, name
+        assert b.peak_vertical_force_n == pytest.approx(a.peak_vertical_force_n, rel=0.01)
+        coarse_share = np.mean(b.histories["interpolated"])
+        assert coarse_share > 0.4, name  # 2 of every 3 rows inside a coarse step
+        # the rows inside coarse steps: between the steps' states, the auxiliaries kept
+        inside = np.flatnonzero(b.histories["interpolated"])
+        assert np.all(np.isfinite(b.histories["state"][inside]))
+        assert "interpolated" not in a.histories
+
+
+def test_hybrid_runs_from_stored_starts_equal_full_runs(standard):
+    model, controls = standard
+    plain = _simulator(model, integrator="hybrid", reuse=False)
+    cached = _simulator(model, integrator="hybrid")
+    x = controls["opt3"].copy()
+    rng = np.random.default_rng(5)
+    reused = 0
+    for k in range(12):
+        if k:  # one parameter moved at a time, as the annealer does
+            i = rng.integers(55)
+            x[i] = x[i] * (1.0 + rng.normal(0.0, 0.05))
+        a, b = cached.run(x), plain.run(x)
+        assert a.summary() == b.summary() or (not a.ok and not b.ok)
+        for key in b.histories:
+            assert np.array_equal(a.histories[key], b.histories[key], equal_nan=True), key
+    reused = cached.cache.steps_reused
+    assert reused > 0.2 * cached.cache.steps_total
+    # a batch on two threads gives the same takeoffs as the serial runs
+    X = np.array([controls[n] for n in NAMES])
+    for r, x in zip(BatchSimulator(cached, threads=2).run_many(X), X, strict=True):
+        assert r.summary() == plain.run(x, keep_histories=False).summary()
+
+
+def test_a_stored_rk4_run_is_not_a_start_for_a_hybrid_run(standard):
+    model, controls = standard
+    rk4 = _simulator(model)
+    x = controls["opt1"]
+    stored = rk4.run(x)
+    sig_rk4 = rk4.signature(rk4.model.packed())
+    hybrid = _simulator(model, integrator="hybrid")
+    assert not np.array_equal(sig_rk4, hybrid.signature(hybrid.model.packed()))
+    assert stored.ok
+
+
+def test_the_energy_budget_refuses_interpolated_histories(standard):
+    model, controls = standard
+    sim = _simulator(model, integrator="hybrid")
+    result = sim.run(controls["match"])
+    with pytest.raises(ValueError, match="integrator='rk4'"):
+        energy_budget(sim, controls["match"], result.histories)
+
+
+def test_a_hybrid_study_reports_rk4_heights(tmp_path):
+    from highjump.studies.run import run_study
+
+    s = run_study(1, match_summary=RESULTS / "quick" / "match_summary.json", results=tmp_path,
+                  workers=1, progress=False, evaluations=120, integrator="hybrid")
+    assert s["integrator"] == "hybrid"
+    rk4 = MatchedModel(RESULTS / "quick" / "match_summary.json")
+    x = np.array(list(s["parameters"].values()))
+    assert s["peak_height_m"] == rk4.outcome(x, 1).peak_height_m
+    for run in s["runs"].values():
+        assert abs(run["objective_hybrid_m"] - run["objective_m"]) < 1e-3
+    saved = json.loads((tmp_path / "studies" / "opt1" / "summary.json").read_text())
+    assert saved["integrator"] == "hybrid"
