@@ -3,12 +3,14 @@
 Sections (each a module of bench/): kernels (us per right-hand side and its parts, the
 generated sparse solve against the dense Cholesky and LAPACK), throughput (takeoffs per
 second on one core and both, by batch size, by step with the peak-height error each step
-costs, the studies' objectives), startup (derive, first Numba compile, cached start), flops
-(the generated code's operation count against the machine's measured limits),
-alternatives (the same model through SymPy lambdify + scipy solve_ivp, and the rigid chain in
-MuJoCo, each at its own 1 mm accuracy) and diagnosis (a comparison with the recording, and
-the gap diagnosis's annealing fit per second). Every figure is the median of repeats in this run.
-Writes <out>/bench.json and <out>/bench.md (the table the README shows).
+costs, the studies' objectives), integrators (RK4 against the hybrid step scheme: accuracy,
+right-hand sides, takeoffs and annealing evaluations per second, paired), startup (derive,
+first Numba compile, cached start), flops (the generated code's operation count against the
+machine's measured limits), alternatives (the same model through SymPy lambdify + scipy
+solve_ivp, and the rigid chain in MuJoCo, each at its own 1 mm accuracy) and diagnosis (a
+comparison with the recording, and the gap diagnosis's annealing fit per second). Every
+figure is the median of repeats in this run. Writes <out>/bench.json and <out>/bench.md (the
+table the README shows).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ import json
 import platform
 from pathlib import Path
 
-SECTIONS = ("kernels", "throughput", "startup", "flops", "alternatives", "diagnosis")
+SECTIONS = ("kernels", "throughput", "integrators", "startup", "flops", "alternatives",
+            "diagnosis")
 
 
 def machine() -> dict:
@@ -76,6 +79,10 @@ def main(argv=None) -> None:
         figures["kernels"] = kernels.measure(sim, subject.controls, args.repeats)
     if "throughput" in args.sections:
         figures["throughput"] = throughput.measure(subject, args.repeats)
+    if "integrators" in args.sections:
+        from bench import integrators
+
+        figures["integrators"] = integrators.measure(subject, args.repeats)
     if "startup" in args.sections:
         figures["startup"] = startup.measure()
     if "flops" in args.sections:

@@ -20,13 +20,13 @@ MATCH_EVALUATIONS = 3000  # layout()'s match: the shipped main recording, the st
 
 
 def _run(subject, kind: int, evaluations: int, reuse: bool,
-         threads: int = 2) -> tuple[float, float, tuple]:
+         threads: int = 2, integrator: str = "rk4") -> tuple[float, float, tuple]:
     """(evaluations per second, reused share of steps, (best objective, best point))."""
     from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
     from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
     from highjump.studies.objectives import study_evaluator
 
-    model = subject.matched(reuse=reuse)
+    model = subject.matched(reuse=reuse, integrator=integrator)
     evaluator = study_evaluator(model, kind, threads)
     evaluator.evaluate_batch(np.array([subject.controls] * threads))  # compiled
     annealer = optimiser_named("anneal")

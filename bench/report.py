@@ -91,6 +91,20 @@ def markdown(fig: dict) -> str:
         lines += ["", "| takeoffs simulated together | takeoffs/s, 2 threads |", "|---|---|"]
         lines += [f"| {r['batch_size']} | {_f(r['takeoffs_per_s_2_threads'])} |"
                   for r in t["by_batch_size"]]
+    ig = fig.get("integrators")
+    if ig:
+        lines += ["", "| step scheme (0.4 ms fine step) | worst / median peak-height error vs "
+                  "RK4 0.05 ms (mm) | right-hand sides a takeoff | takeoffs/s, 1 core / 2 threads "
+                  "| Opt 1 / Opt 4 annealing in a study, evaluations/s |", "|---|---|---|---|---|"]
+        for sc in ("rk4", "hybrid"):
+            lines.append(f"| {sc} | {ig[f'{sc}_max_peak_height_error_mm']:.2f} / "
+                         f"{ig[f'{sc}_median_peak_height_error_mm']:.2f} | "
+                         f"{ig[f'{sc}_median_rhs_per_takeoff']:,.0f} | "
+                         f"{_f(ig[f'serial_{sc}_per_s'])} / {_f(ig[f'two_threads_{sc}_per_s'])} | "
+                         f"{_f(ig[f'opt1_{sc}_per_s'])} / {_f(ig[f'opt4_{sc}_per_s'])} |")
+        lines.append(f"| hybrid / rk4, paired | | | x{ig['serial_hybrid_over_rk4']:.2f} / "
+                     f"x{ig['two_threads_hybrid_over_rk4']:.2f} | "
+                     f"x{ig['opt1_hybrid_over_rk4']:.2f} / x{ig['opt4_hybrid_over_rk4']:.2f} |")
     alt = fig.get("alternatives")
     if alt:
         lines += ["", "| route (each at its own 1 mm peak-height accuracy) | setting | "

@@ -21,15 +21,17 @@ class Subject:
     match_summary: Path
     controls: np.ndarray
 
-    def matched(self, step_s: float | None = None, reuse: bool = False):
+    def matched(self, step_s: float | None = None, reuse: bool = False,
+                integrator: str = "rk4"):
         """The matched model; without `reuse` (the rates of whole takeoffs: a repeated batch
         would otherwise be a stored run)."""
         from highjump.studies.objectives import MatchedModel
 
-        return MatchedModel(self.match_summary, step_s=step_s, reuse=reuse)
+        return MatchedModel(self.match_summary, step_s=step_s, reuse=reuse,
+                            integrator=integrator)
 
-    def simulator(self, step_s: float | None = None):
-        return self.matched(step_s).simulator
+    def simulator(self, step_s: float | None = None, integrator: str = "rk4"):
+        return self.matched(step_s, integrator=integrator).simulator
 
 
 def load_subject(match_summary=None) -> Subject:

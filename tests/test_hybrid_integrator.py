@@ -144,3 +144,15 @@ def test_a_hybrid_study_reports_rk4_heights(tmp_path):
         assert abs(run["objective_hybrid_m"] - run["objective_m"]) < 1e-3
     saved = json.loads((tmp_path / "studies" / "opt1" / "summary.json").read_text())
     assert saved["integrator"] == "hybrid"
+
+
+def test_the_benchmark_counts_right_hand_sides_per_accepted_step(standard):
+    from bench.integrators import rhs_per_takeoff
+
+    model, controls = standard
+    a = _simulator(model).run(controls["match"])
+    b = _simulator(model, integrator="hybrid").run(controls["match"])
+    assert rhs_per_takeoff(a) == 4 * round(a.contact_time_s / model.simulator.step_s)
+    coarse = int(np.sum(b.histories["interpolated"])) // 2
+    fine = round(b.contact_time_s / model.simulator.step_s) - 3 * coarse
+    assert rhs_per_takeoff(b) == 4 * fine + 5 * coarse < 0.6 * rhs_per_takeoff(a)
