@@ -3,8 +3,11 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-# RESUME=1 continues interrupted runs, FRESH=1 starts over on their checkpoints
-RUN_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh)
+# RESUME=1 continues interrupted runs, FRESH=1 starts over on their checkpoints;
+# INTEGRATOR=hybrid: the annealers' simulations by the hybrid step scheme (README, Speed; the
+# results written are simulated with RK4)
+RUN_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh) \
+    $(if $(INTEGRATOR),--integrator $(INTEGRATOR))
 # FORCE_LIMIT=<body weights>: the optimisations also penalise a peak vertical ground force
 # above it (highjump optimise --force-limit-bw; not in the paper)
 OPT_FLAGS = $(if $(FORCE_LIMIT),--force-limit-bw $(FORCE_LIMIT))

@@ -1,11 +1,11 @@
 """The step schemes side by side (highjump.runtime.integrator): RK4 at the default step against
-the hybrid (RK4 through contact events, RKC2 over 1.2 ms where the contact is quiet).
+the hybrid (RK4 through contact events, RKC2 over 2 ms where the contact is quiet).
 
 - accuracy: each scheme's peak height against RK4 at 0.05 ms on the shipped standard match and
   Opt 1-4 (the optimised takeoffs, slap included) and on the subject's perturbed controls, and
   the contact time against RK4 at the same step;
-- cost: right-hand sides per takeoff (the hybrid's accepted steps: 4 per RK4 step, 5 per RKC2
-  step; an undone coarse attempt costs 5 more);
+- cost: right-hand sides per takeoff (the hybrid's accepted steps: 4 per RK4 step, stages + 1
+  per RKC2 step; an undone coarse attempt costs that much more);
 - speed, runs of the two schemes alternating and each ratio taken pair by pair: whole
   takeoffs per second on one core and on two Numba threads (no reuse of stored starts), and
   Opt 1 / Opt 4 annealing inside a study (with reuse, as a study runs it; bench.annealing).
@@ -25,11 +25,17 @@ FINE_STEP_S = 5e-5
 SCHEMES = ("rk4", "hybrid")
 
 
-def rhs_per_takeoff(result) -> int:
-    """Right-hand sides of a run's accepted steps, from its histories."""
+def rhs_per_takeoff(result, scheme=None) -> int:
+    """Right-hand sides of a run's accepted steps, from its histories: 4 an RK4 step,
+    stages + 1 a coarse step of `scheme` (default the hybrid's; each holds coarse - 1
+    interpolated rows)."""
+    from highjump.runtime.integrator import SCHEMES
+
+    scheme = scheme or SCHEMES["hybrid"]
     rows = len(result.histories["time_s"]) - 1
-    coarse = int(np.sum(result.histories.get("interpolated", np.zeros(0)))) // 2
-    return 4 * (rows - 3 * coarse) + 5 * coarse
+    inside = int(np.sum(result.histories.get("interpolated", np.zeros(0))))
+    coarse = inside // (scheme.coarse - 1)
+    return 4 * (rows - scheme.coarse * coarse) + (scheme.stages + 1) * coarse
 
 
 def accuracy(subject) -> dict:

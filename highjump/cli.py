@@ -12,10 +12,11 @@ from highjump import commands
 def _integrator_option(parser) -> None:
     parser.add_argument("--integrator", choices=("rk4", "hybrid"), default="rk4",
                         help="how the optimiser's simulations step: rk4 (default, the "
-                        "paper's reference) or hybrid (RK4 through contact events, an RKC2 step "
-                        "over 1.2 ms where the contact is quiet: about 1.8x fewer right-hand "
-                        "sides, peak height within 0.6 mm of RK4 at 0.05 ms on the shipped "
-                        "results; the results written are re-simulated with RK4)")
+                        "paper's reference) or hybrid (RK4 through contact events and the force "
+                        "laws' switches, an RKC2 step over 2 ms where the contact is quiet: "
+                        "about 2x fewer right-hand sides, peak height within 0.2 mm of RK4 at "
+                        "0.05 ms on the standard results; the results written are simulated "
+                        "with RK4)")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -82,7 +82,7 @@ def test_hybrid_takeoffs_agree_with_fine_rk4(standard):
         assert abs(b.contact_time_s - a.contact_time_s) <= 1.01 * rk4.step_s, name
         assert b.peak_vertical_force_n == pytest.approx(a.peak_vertical_force_n, rel=0.01)
         coarse_share = np.mean(b.histories["interpolated"])
-        assert coarse_share > 0.4, name  # 2 of every 3 rows inside a coarse step
+        assert coarse_share > 0.4, name  # 4 of every 5 rows inside a coarse step
         # the rows inside coarse steps: between the steps' states, the auxiliaries kept
         inside = np.flatnonzero(b.histories["interpolated"])
         assert np.all(np.isfinite(b.histories["state"][inside]))
@@ -153,6 +153,27 @@ def test_the_benchmark_counts_right_hand_sides_per_accepted_step(standard):
     a = _simulator(model).run(controls["match"])
     b = _simulator(model, integrator="hybrid").run(controls["match"])
     assert rhs_per_takeoff(a) == 4 * round(a.contact_time_s / model.simulator.step_s)
-    coarse = int(np.sum(b.histories["interpolated"])) // 2
-    fine = round(b.contact_time_s / model.simulator.step_s) - 3 * coarse
-    assert rhs_per_takeoff(b) == 4 * fine + 5 * coarse < 0.6 * rhs_per_takeoff(a)
+    scheme = SCHEMES["hybrid"]
+    coarse = int(np.sum(b.histories["interpolated"])) // (scheme.coarse - 1)
+    fine = round(b.contact_time_s / model.simulator.step_s) - scheme.coarse * coarse
+    assert rhs_per_takeoff(b) == 4 * fine + (scheme.stages + 1) * coarse
+    assert rhs_per_takeoff(b) < 0.6 * rhs_per_takeoff(a)
+
+
+def test_a_generator_taking_up_its_slack_is_stepped_by_rk4():
+    """The first hybrid study's Opt 1 (fixture): the hip flexor's SEC takes up its slack at
+    100 ms, and an RKC2 step across that switch overshot to 300 N m where RK4 gives 70,
+    scoring 1.850 m against RK4's 1.818 (an optimiser found it within one standard run). With
+    the regimes checked the hybrid is within 1 mm of fine RK4 there, and the flexor's torque
+    follows RK4's."""
+    folder = Path(__file__).parent / "fixtures" / "hybrid_regime"
+    model = MatchedModel(folder / "match_summary.json")
+    x = load_activations(folder / "opt1_activations.toml")
+    fine = _simulator(model, 5e-5).run(x, keep_histories=False)
+    rk4, hybrid = _simulator(model).run(x), _simulator(model, integrator="hybrid").run(x)
+    assert abs(hybrid.peak_height_m - fine.peak_height_m) < 1e-3
+    assert abs(rk4.peak_height_m - fine.peak_height_m) < 1e-3
+    n = min(len(rk4.histories["time_s"]), len(hybrid.histories["time_s"]))
+    hip_flexor = 4 + 5  # AUX_TORQUES, generator 5
+    gap = np.abs(rk4.histories["aux"][:n, hip_flexor] - hybrid.histories["aux"][:n, hip_flexor])
+    assert np.max(gap) < 20.0  # N m (the unchecked scheme: 240)

@@ -10,8 +10,11 @@ quiet (highjump.runtime.simulation._step_until_takeoff says when). After the imp
 is held by stability, not accuracy: the right-hand side has real eigenvalues near -5,000/s (the
 generators' SEC dampers and the foot turning between the ground's dampers; RK4 is stable to
 h |lambda| < 2.79, 0.56 ms). RKC2 with s stages is stable to h |lambda| <= beta(s), about
-0.65 s^2 (damping 2/13; Sommeijer, Shampine & Verwer 1997, J Comput Appl Math 88, 315-326),
-so 5 stages cover 1.2 ms at 13,500/s for 5 right-hand sides where RK4 takes 12.
+(2/3)(s^2 - 1) (damping 2/13; Sommeijer, Shampine & Verwer 1997, J Comput Appl Math 88,
+315-326), so 7 stages cover 2.0 ms up to 15,700/s for 8 right-hand sides (the 8th checks the
+force laws' regimes at the step's end) where RK4 takes 20. Chosen by measurement (README,
+Speed): 1.2-3.2 ms steps were within 1.1 mm of RK4 at 0.05 ms on the standard optima, 4 ms
+was 7-16 mm off.
 """
 
 from __future__ import annotations
@@ -149,7 +152,7 @@ class StepScheme:
 
 # hybrid: measured on the shipped standard match and Opt 1-4 against RK4 at 0.05 ms (README)
 SCHEMES = {"rk4": StepScheme("rk4"),
-           "hybrid": StepScheme("hybrid", coarse=3, stages=5, quiet_steps=10,
+           "hybrid": StepScheme("hybrid", coarse=5, stages=7, quiet_steps=3,
                                 force_change_n=100.0)}
 
 

@@ -29,6 +29,7 @@ STEP_RANGE_S = (1e-5, 0.001)
 DEFAULT_MAX_TIME_S = 0.5
 DEFAULT_MAX_DEPTH_M = 0.06
 FLIGHT_WINDOW_S = 0.1
+REGIME_TORQUE_N_M = 1.0  # a generator carrying more is in the taut regime (_same_regime)
 
 TAKEOFF, NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP, NO_TAKEOFF, FREE_FOOT_DOWN = range(6)
 STATUS = {
@@ -76,6 +77,20 @@ def _same_anchor(a, b):
 
 
 @njit(cache=True)
+def _same_regime(aux_a, aux_b):
+    """Whether two right-hand sides' auxiliaries have every generator in the same regime
+    (carrying more than REGIME_TORQUE_N_M, or slack / unable to push: T = 0; an idle
+    generator's SEC hovering at its slack point flips 0 / 0.01 N m) and each foot point's
+    vertical force
+    on the same side of zero: the switches inside the force laws a coarse step must not
+    cross (an RKC2 step across a slack SEC taking up measured 300 N m where RK4 gave 70)."""
+    for i in range(4, 14):
+        if (aux_a[i] > REGIME_TORQUE_N_M) != (aux_b[i] > REGIME_TORQUE_N_M):
+            return False
+    return (aux_a[1] > 0.0) == (aux_b[1] > 0.0) and (aux_a[3] > 0.0) == (aux_b[3] > 0.0)
+
+
+@njit(cache=True)
 def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux,
                         hist_anchor, n0, scheme, coef, hist_ctl):
     """Step from step `n0` (y and the model's anchors as they were there) until takeoff;
@@ -87,12 +102,14 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
 
     scheme = StepScheme.arrays()[0]: with coarse = 1, RK4 at dt throughout. Otherwise (the
     hybrid) an RKC2 step (coef) over `coarse` steps is tried once `quiet_steps` fine steps in
-    a row have changed no contact anchor (no point landing, lifting or sliding) and moved the
-    total vertical ground force by at most force_change_n each; a coarse step after which an
-    anchor would change, or that fails, is undone and the same span taken by RK4 steps, so
-    every contact event and the takeoff are resolved at dt. The rows inside a coarse step hold
-    the state interpolated linearly and the auxiliaries of its start, and are marked NaN in
-    hist_ctl: no later run starts from them.
+    a row have changed no contact anchor (no point landing, lifting or sliding), no force
+    law's regime (_same_regime: a generator slack or taut, a foot point's force zero or not)
+    and moved the total vertical ground force by at most force_change_n each. A coarse step
+    after which an anchor or a regime would differ from its start (one right-hand side more at
+    its end), or that fails, is undone and the same span taken by RK4 steps, so every contact
+    event, every switch inside the force laws and the takeoff are resolved at dt. The rows
+    inside a coarse step hold the state interpolated linearly and the auxiliaries of its
+    start, and are marked NaN in hist_ctl: no later run starts from them.
 
     Takeoff is the end of the first step after which neither foot point is in the ground
     (both at or above it) and neither is moving down: the foot has left the ground and is
@@ -129,6 +146,9 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
                               hist_aux[n])
             accept = accept and _after_step(y, model, t + coarse * dt, max_depth, r, kin,
                                             free_foot) < 0
+            if accept:  # the end's right-hand side: every force law in the same regime
+                accept = rhs(t + coarse * dt, y, stages[1], model, controls, work)
+                accept = accept and _same_regime(hist_aux[n], work[-1])
             if accept:
                 accept = forces.update_anchors(kin, anchors, contact, f)  # still in the ground
                 for c in range(2):
@@ -164,6 +184,7 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
         fy = f[1] + f[3]
         eventful = not (_same_anchor(before[0], anchors[0])
                         and _same_anchor(before[1], anchors[1]))
+        eventful = eventful or (n > 0 and not _same_regime(hist_aux[n - 1], hist_aux[n]))
         if eventful or not abs(fy - fy_last) <= force_change:
             quiet = 0.0
         else:
