@@ -142,6 +142,7 @@ def test_a_hybrid_study_reports_rk4_heights(tmp_path):
     assert s["peak_height_m"] == rk4.outcome(x, 1).peak_height_m
     for run in s["runs"].values():
         assert abs(run["objective_hybrid_m"] - run["objective_m"]) < 1e-3
+        assert run["hybrid_disagreement_m"] == run["objective_hybrid_m"] - run["objective_m"]
     saved = json.loads((tmp_path / "studies" / "opt1" / "summary.json").read_text())
     assert saved["integrator"] == "hybrid"
 
@@ -177,3 +178,19 @@ def test_a_generator_taking_up_its_slack_is_stepped_by_rk4():
     hip_flexor = 4 + 5  # AUX_TORQUES, generator 5
     gap = np.abs(rk4.histories["aux"][:n, hip_flexor] - hybrid.histories["aux"][:n, hip_flexor])
     assert np.max(gap) < 20.0  # N m (the unchecked scheme: 240)
+
+
+def test_a_run_the_schemes_disagree_on_is_named(capsys):
+    """rescore_with_rk4 keeps RK4's score and names a run whose hybrid score was off."""
+    from highjump.studies.run import rescore_with_rk4
+
+    model = MatchedModel(RESULTS / "quick" / "match_summary.json")
+    x = model.match_parameters
+    true = model.outcome(x, 1).score_m
+    runs = {"main": {"objective_m": true + 0.01, "x": x.tolist()},
+            "repeat_a": {"objective_m": true, "x": x.tolist()}}
+    rescore_with_rk4(model, 1, runs)
+    assert runs["main"]["objective_m"] == true
+    assert runs["main"]["hybrid_disagreement_m"] == pytest.approx(0.01)
+    err = capsys.readouterr().err
+    assert "opt1 main" in err and "+0.0100 m" in err and "repeat_a" not in err

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -133,11 +134,7 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
         runs = _runs_on(client, specs, model, out, resume, progress)
     if integrator != "rk4":
         model = MatchedModel(match_summary, force_limit_bw=force_limit_bw)
-        for r in runs.values():
-            r["objective_hybrid_m"] = r["objective_m"]
-            r.update(evaluate_point(model, kind, np.array(r["x"])))
-            r["objective_m"] = (r["perturbed_mean_score_m"] if kind == 4
-                                else r["nominal"]["score_m"])
+        rescore_with_rk4(model, kind, runs)
     best = max(runs, key=lambda r: runs[r]["objective_m"])
     heights = [r["nominal"]["peak_height_m"] for r in runs.values()]
     summary = {
@@ -154,6 +151,27 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     write_study(out, summary, source=f"highjump.studies, {optimiser}, budget {budget}, "
                                      f"seed {seed}")
     return summary
+
+
+HYBRID_TOLERANCE_M = 1e-3  # a run whose point the step schemes score further apart is named
+
+
+def rescore_with_rk4(model: MatchedModel, kind: int, runs: dict) -> None:
+    """Each run's point scored again by `model` (RK4), in place: its objective and outcomes
+    become RK4's, the optimiser's own kept as `objective_hybrid_m`. A run whose two scores
+    differ by more than HYBRID_TOLERANCE_M is named on stderr: the optimiser has found a
+    place where the step schemes disagree (and the summary's `hybrid_disagreement_m` says
+    by how much)."""
+    for name, r in runs.items():
+        r["objective_hybrid_m"] = r["objective_m"]
+        r.update(evaluate_point(model, kind, np.array(r["x"])))
+        r["objective_m"] = (r["perturbed_mean_score_m"] if kind == 4
+                            else r["nominal"]["score_m"])
+        r["hybrid_disagreement_m"] = r["objective_hybrid_m"] - r["objective_m"]
+        if abs(r["hybrid_disagreement_m"]) > HYBRID_TOLERANCE_M:
+            print(f"highjump: warning: opt{kind} {name}: the hybrid step scheme scored its "
+                  f"point {r['hybrid_disagreement_m']:+.4f} m from RK4 (the RK4 score is "
+                  f"kept); rerun with --integrator rk4 to check the optimum", file=sys.stderr)
 
 
 def run_one(spec: dict, model: MatchedModel, evaluator=None, progress: bool = False,
