@@ -6,8 +6,8 @@ STAMP := $(VENV)/.installed
 # RESUME=1 continues interrupted runs, FRESH=1 starts over on their checkpoints;
 # INTEGRATOR=hybrid: the annealers' simulations by the hybrid step scheme (README, Speed; the
 # results written are simulated with RK4)
-RUN_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh) \
-    $(if $(INTEGRATOR),--integrator $(INTEGRATOR))
+RESUME_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh)
+RUN_FLAGS = $(RESUME_FLAGS) $(if $(INTEGRATOR),--integrator $(INTEGRATOR))
 # FORCE_LIMIT=<body weights>: the optimisations also penalise a peak vertical ground force
 # above it (highjump optimise --force-limit-bw; not in the paper)
 OPT_FLAGS = $(if $(FORCE_LIMIT),--force-limit-bw $(FORCE_LIMIT))
@@ -70,7 +70,7 @@ study-standard: $(STAMP)
 # own objective (highjump optimise N --restart); RESULTS=results_standard BUDGET=standard
 restarts: $(STAMP)
 	for n in 1 2 3 4; do $(VENV)/bin/highjump optimise $$n --restart --budget $(or $(BUDGET),quick) \
-	    --results $(or $(RESULTS),results) $(RUN_FLAGS) || exit 1; done
+	    --results $(or $(RESULTS),results) $(RESUME_FLAGS) || exit 1; done
 	$(VENV)/bin/highjump report --results $(or $(RESULTS),results)
 
 # after a study: the best peak height at each target takeoff angular momentum (Opt 2's band

@@ -4,8 +4,8 @@ the hybrid (RK4 through contact events, RKC2 over 2 ms where the contact is quie
 - accuracy: each scheme's peak height against RK4 at 0.05 ms on the shipped standard match and
   Opt 1-4 (the optimised takeoffs, slap included) and on the subject's perturbed controls, and
   the contact time against RK4 at the same step;
-- cost: right-hand sides per takeoff (the hybrid's accepted steps: 4 per RK4 step, stages + 1
-  per RKC2 step; an undone coarse attempt costs that much more);
+- cost: right-hand sides per takeoff (4 per RK4 step, stages + 1 per RKC2 step, an undone
+  coarse attempt as much);
 - speed, runs of the two schemes alternating and each ratio taken pair by pair: whole
   takeoffs per second on one core and on two Numba threads (no reuse of stored starts), and
   Opt 1 / Opt 4 annealing inside a study (with reuse, as a study runs it; bench.annealing).
@@ -26,16 +26,17 @@ SCHEMES = ("rk4", "hybrid")
 
 
 def rhs_per_takeoff(result, scheme=None) -> int:
-    """Right-hand sides of a run's accepted steps, from its histories: 4 an RK4 step,
-    stages + 1 a coarse step of `scheme` (default the hybrid's; each holds coarse - 1
-    interpolated rows)."""
+    """Right-hand sides of a run, from its histories: 4 an RK4 step, stages + 1 a coarse step
+    of `scheme` (default the hybrid's; each holds coarse - 1 interpolated rows), tried and
+    undone ones included (at most stages + 1 each)."""
     from highjump.runtime.integrator import SCHEMES
 
     scheme = scheme or SCHEMES["hybrid"]
     rows = len(result.histories["time_s"]) - 1
     inside = int(np.sum(result.histories.get("interpolated", np.zeros(0))))
     coarse = inside // (scheme.coarse - 1)
-    return 4 * (rows - scheme.coarse * coarse) + (scheme.stages + 1) * coarse
+    undone = int(np.sum(result.histories.get("coarse_undone", np.zeros(0))))
+    return 4 * (rows - scheme.coarse * coarse) + (scheme.stages + 1) * (coarse + undone)
 
 
 def accuracy(subject) -> dict:

@@ -14,9 +14,9 @@ def _integrator_option(parser) -> None:
                         help="how the optimiser's simulations step: rk4 (default, the "
                         "paper's reference) or hybrid (RK4 through contact events and the force "
                         "laws' switches, an RKC2 step over 2 ms where the contact is quiet: "
-                        "about 2x fewer right-hand sides, peak height within 0.2 mm of RK4 at "
-                        "0.05 ms on the standard results; the results written are simulated "
-                        "with RK4)")
+                        "about 1.8x fewer right-hand sides, 1.5x faster annealing, peak height "
+                        "within 0.8 mm of RK4 at 0.05 ms where RK4 at 0.4 ms is within 0.5; "
+                        "the results written are simulated with RK4)")
 
 
 def build_parser() -> argparse.ArgumentParser:

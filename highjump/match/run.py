@@ -49,7 +49,8 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     reuse of stored starts one process is faster (README, Speed) and leaves a core free.
     `integrator` "hybrid": the annealer's simulations step by the hybrid scheme
     (highjump.runtime.integrator); the outputs are written from an RK4 simulation of its
-    result (the hybrid's score kept as `annealed_score_pct_hybrid`)."""
+    result (the hybrid's objective, score and penalties, kept as
+    `annealed_objective_pct_hybrid`)."""
     out = Path(out_dir)
     refuse_to_overwrite([out / "checkpoint.json"], resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
@@ -68,7 +69,8 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
                         checkpoint=checkpoint, resume=checkpoint if resume else None,
                         progress=progress,
                         tag=f"match:{Path(recording).name}" + "".join(
-                            f"+{n}" for n in objective.effects.names),
+                            f"+{n}" for n in objective.effects.names)
+                        + ("" if integrator == "rk4" else f":{integrator}"),
                         show_best=lambda f: f"score {-f:.2f} %")
     finally:
         close = getattr(evaluator, "close", None)
@@ -77,7 +79,7 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     elapsed = time.perf_counter() - began
     extra = {"integrator": integrator}
     if integrator != "rk4":
-        extra["annealed_score_pct_hybrid"] = -float(result.f)
+        extra["annealed_objective_pct_hybrid"] = -float(result.f)  # score and penalties
         objective = MatchObjective(recording, athlete, effects=effects, force_plate=force_plate)
     return write_outputs(objective, result.x, out, {**extra,
         "budget": budget, "seed": seed, "evaluations": result.nfev,

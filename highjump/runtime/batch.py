@@ -107,7 +107,8 @@ class BatchSimulator:
         if self.cache is not None:
             sig = sim.signature(packed)
             for i in range(m):
-                stored, n0[i] = self.cache.best_start(X[i], Y0[i], sig, sim.step_s)
+                stored, n0[i] = self.cache.best_start(X[i], Y0[i], sig, sim.step_s,
+                                                      sim._scheme_arrays[0])
                 if stored is not None:
                     copy_start(stored, n0[i], hist_y[i], hist_aux[i], hist_anchor[i],
                                hist_ctl[i])

@@ -106,6 +106,22 @@ class StoredRun:
     hist_ctl: np.ndarray | None = None  # the step scheme's state; NaN: inside a coarse step
 
 
+def start_row(hist_ctl: np.ndarray, n: int, coarse: int, quiet_needed: float) -> int:
+    """The row a run may start from when step n is the first whose controls differ: n, or
+    the start of a coarse step that covers it (an accepted one, whose inside rows are NaN, or
+    a rejected attempt, made where the quiet count had reached quiet_needed): such a step
+    read the controls over its whole span, and a full run with the new ones may decide it
+    differently."""
+    k = n
+    while k > 0 and np.isnan(hist_ctl[k, 0]):
+        k -= 1
+    if coarse > 1:
+        for m in range(max(0, n - coarse + 1), k):
+            if hist_ctl[m, 0] >= quiet_needed:
+                return m
+    return k
+
+
 def model_signature(packed, dt: float, max_depth: float) -> np.ndarray:
     """Everything besides the controls and the initial state that a run depends on."""
     parts = [packed.p, packed.gen.ravel(), packed.cc_damping, packed.contact,
@@ -129,9 +145,11 @@ class TrajectoryCache:
     def clear(self) -> None:
         self.runs.clear()
 
-    def best_start(self, controls, y0, signature, dt) -> tuple[StoredRun | None, int]:
+    def best_start(self, controls, y0, signature, dt,
+                   scheme=None) -> tuple[StoredRun | None, int]:
         """(stored run, step to start from): the stored run sharing the longest start with
-        `controls` (among those with the fewest differing parameters), or (None, 0)."""
+        `controls` (among those with the fewest differing parameters), or (None, 0).
+        `scheme`: the simulator's StepScheme.arrays()[0] (start_row)."""
         same = [r for r in self.runs if np.array_equal(r.y0, y0)
                 and np.array_equal(r.signature, signature)]
         if not same:
@@ -143,9 +161,8 @@ class TrajectoryCache:
             if k != fewest:
                 continue
             n = first_changed_step(run.controls, controls, dt, run.n)
-            if run.hist_ctl is not None:  # a run starts at the start of a coarse step
-                while n > 0 and np.isnan(run.hist_ctl[n, 0]):
-                    n -= 1
+            if run.hist_ctl is not None and scheme is not None:
+                n = start_row(run.hist_ctl, n, int(scheme[0]), float(scheme[1]))
             if n > best_n or best is None:
                 best, best_n = run, n
             if n == run.n:

@@ -51,6 +51,9 @@ def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux
                                     hist_aux, hist_anchor, n0, scheme, coef, hist_ctl)
     hist_anchor[n, 0] = model.anchors[0]
     hist_anchor[n, 1] = model.anchors[1]
+    if status != TAKEOFF:  # (a takeoff's row is written by the loop)
+        hist_ctl[n, 0] = 0.0
+        hist_ctl[n, 1] = np.nan
     return status, n
 
 
@@ -163,12 +166,13 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
                     hist_anchor[n + k, 1] = anchors[1]
                     hist_ctl[n + k, 0] = np.nan
                     hist_ctl[n + k, 1] = np.nan
+                hist_y[n + coarse] = y
                 fy_last = f[1] + f[3]
                 n += coarse
                 continue
-            y[:] = y_start  # undone: the span in fine steps
+            y[:] = y_start  # undone: RK4 steps, and no new attempt before its span has passed
             anchors[0], anchors[1] = before[0], before[1]
-            quiet = 0.0
+            quiet = quiet_needed - coarse
         if not rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n]):
             hist_y[n + 1] = np.nan  # the step has no result (the solve left udot unset)
             return NOT_POSITIVE_DEFINITE, n + 1
@@ -293,7 +297,8 @@ def copy_start(stored: StoredRun, n0: int, hist_y, hist_aux, hist_anchor, hist_c
     """A stored run's first n0 steps into a run's histories (all of it when n0 = stored.n)."""
     hist_y[:n0 + 1] = stored.hist_y[:n0 + 1]
     hist_anchor[:n0 + 1] = stored.hist_anchor[:n0 + 1]
-    hist_ctl[:n0 + 1] = stored.hist_ctl[:n0 + 1]
+    if stored.hist_ctl is not None:
+        hist_ctl[:n0 + 1] = stored.hist_ctl[:n0 + 1]
     k = n0 + 1 if n0 == stored.n else n0
     hist_aux[:k] = stored.hist_aux[:k]
 
@@ -394,7 +399,8 @@ class Simulator:
         n0, status = 0, None
         if self.cache is not None:
             sig = self.signature(packed)
-            stored, n0 = self.cache.best_start(controls, y0, sig, self.step_s)
+            stored, n0 = self.cache.best_start(controls, y0, sig, self.step_s,
+                                               self._scheme_arrays[0])
             if stored is not None:
                 copy_start(stored, n0, self.hist_y, self.hist_aux, self.hist_anchor,
                            self.hist_ctl)
@@ -433,5 +439,9 @@ class Simulator:
         out = {"time_s": t, "state": self.hist_y[: n + 1].copy(),
                "aux": self.hist_aux[: n + 1].copy()}
         if self.scheme.coarse > 1:  # rows inside a coarse step: interpolated (see the kernel)
-            out["interpolated"] = np.isnan(self.hist_ctl[: n + 1, 0])
+            inside = np.isnan(self.hist_ctl[: n + 1, 0])
+            out["interpolated"] = inside
+            # rows where a coarse step was tried and undone (its right-hand sides spent)
+            tried = self.hist_ctl[:n, 0] >= self.scheme.quiet_steps
+            out["coarse_undone"] = np.append(tried & ~inside[1:], False)
         return out
