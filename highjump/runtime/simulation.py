@@ -75,8 +75,12 @@ def _after_step(y, model, t1, max_depth, r, kin, free_foot):
 
 
 @njit(cache=True)
-def _same_anchor(a, b):
-    return (math.isnan(a) and math.isnan(b)) or a == b
+def _anchors_changed(before, anchors):
+    """Whether a contact point landed, lifted or slid (its anchor set, released or moved)."""
+    for c in range(2):
+        if not ((math.isnan(before[c]) and math.isnan(anchors[c])) or before[c] == anchors[c]):
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -84,9 +88,9 @@ def _same_regime(aux_a, aux_b):
     """Whether two right-hand sides' auxiliaries have every generator in the same regime
     (carrying more than REGIME_TORQUE_N_M, or slack / unable to push: T = 0; an idle
     generator's SEC hovering at its slack point flips 0 / 0.01 N m) and each foot point's
-    vertical force
-    on the same side of zero: the switches inside the force laws a coarse step must not
-    cross (an RKC2 step across a slack SEC taking up measured 300 N m where RK4 gave 70)."""
+    vertical force on the same side of zero: the switches inside the force laws a coarse step
+    must not cross (an RKC2 step across a slack SEC taking up measured 300 N m where RK4 gave
+    70)."""
     for i in range(4, 14):
         if (aux_a[i] > REGIME_TORQUE_N_M) != (aux_b[i] > REGIME_TORQUE_N_M):
             return False
@@ -152,10 +156,9 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
             if accept:  # the end's right-hand side: every force law in the same regime
                 accept = rhs(t + coarse * dt, y, stages[1], model, controls, work)
                 accept = accept and _same_regime(hist_aux[n], work[-1])
-            if accept:
-                accept = forces.update_anchors(kin, anchors, contact, f)  # still in the ground
-                for c in range(2):
-                    accept = accept and _same_anchor(before[c], anchors[c])
+            if accept:  # still in the ground, no point landed, lifted or slid
+                accept = forces.update_anchors(kin, anchors, contact, f)
+                accept = accept and not _anchors_changed(before, anchors)
             if accept:
                 for k in range(1, coarse):
                     w = k / coarse
@@ -185,15 +188,15 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
         if not in_ground and kin[3] >= 0.0 and kin[7] >= 0.0:  # out and moving away
             hist_ctl[n + 1, 0], hist_ctl[n + 1, 1] = 0.0, f[1] + f[3]
             return TAKEOFF, n + 1
-        fy = f[1] + f[3]
-        eventful = not (_same_anchor(before[0], anchors[0])
-                        and _same_anchor(before[1], anchors[1]))
-        eventful = eventful or (n > 0 and not _same_regime(hist_aux[n - 1], hist_aux[n]))
-        if eventful or not abs(fy - fy_last) <= force_change:
-            quiet = 0.0
-        else:
-            quiet += 1.0
-        fy_last = fy
+        if coarse > 1:  # the hybrid's count of quiet steps (RK4 alone needs none)
+            fy = f[1] + f[3]
+            eventful = _anchors_changed(before, anchors) or (
+                n > 0 and not _same_regime(hist_aux[n - 1], hist_aux[n]))
+            if eventful or not abs(fy - fy_last) <= force_change:
+                quiet = 0.0
+            else:
+                quiet += 1.0
+            fy_last = fy
         n += 1
     return NO_TAKEOFF, max_steps
 
