@@ -212,8 +212,9 @@ class TakeoffResult:
     angular_momentum_kg_m2_s: float = math.nan  # forward somersault component, -H_z
     knee_takeoff_deg: float = math.nan
     ankle_takeoff_deg: float = math.nan
-    knee_flight_max_deg: float = math.nan
+    knee_flight_max_deg: float = math.nan  # from the liftoff instant (liftoff_state)
     ankle_flight_max_deg: float = math.nan
+    liftoff_time_s: float = math.nan  # the foot leaves the ground, within the last step
     # largest total ground force over the contact (N): vertical, and horizontal magnitude
     peak_vertical_force_n: float = math.nan
     peak_horizontal_force_n: float = math.nan
@@ -248,17 +249,83 @@ def contact_peaks(hist_aux, n, out):
     out[1] = fx_max
 
 
-# takeoff_outputs' row: BODY_OUTPUTS, then knee and ankle (angle, rate, acceleration; rad)
+# takeoff_outputs' row: BODY_OUTPUTS; knee and ankle (angle, rate, acceleration; rad) at the
+# takeoff state; the liftoff instant (s) and knee and ankle there (liftoff_state)
 _N_BODY = len(eom.BODY_OUTPUTS)
 _KNEE, _ANKLE = eom.COORDINATES.index("theta_knee"), eom.COORDINATES.index("theta_ankle")
-N_TAKEOFF_OUTPUTS = _N_BODY + 6
+_LIFTOFF = _N_BODY + 6
+N_TAKEOFF_OUTPUTS = _N_BODY + 13
+LIFTOFF_TOLERANCE_S = 1e-9
+LIFTOFF_ITERATIONS = 8
 
 
 @njit(cache=True)
-def takeoff_outputs(t, y, model, controls, work, out):
-    """What a takeoff result needs at the takeoff state (t, y), into `out`; rhs's
-    auxiliaries there are left in work[-1]."""
+def _lowest_point(t, y, model, r, kin):
+    """(height, vertical velocity) of the lower foot point of state y at t (m, m/s)."""
+    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
+    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin)
+    c = 0 if kin[1] <= kin[5] else 4
+    return kin[c + 1], kin[c + 3]
+
+
+@njit(cache=True)
+def liftoff_state(t0, y0, anchors0, dt, y1, model, controls, work, y_out):
+    """The instant in the takeoff step from (t0, y0) to (t0 + dt, y1) at which the foot leaves
+    the ground (its lower point rises through it), its state into y_out; returns the instant.
+
+    The takeoff state is the step's end, up to one step after the foot left: the liftoff
+    quantities that change within a fraction of a ms are taken here instead. The state is an
+    RK4 step from the step's start (y0, its anchors anchors0) of the length found by a
+    bracketed Newton iteration on the lower point's height; with the foot already out at t0
+    (a point still descending delayed the takeoff) it is the step's end."""
+    r, kin = work[2], work[4]
+    aux = np.empty(N_AUX)
+    stages = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
+              np.zeros(N_STATE))
+    h0, _ = _lowest_point(t0, y0, model, r, kin)
+    h1, _ = _lowest_point(t0 + dt, y1, model, r, kin)
+    y_out[:] = y1
+    if h0 >= 0.0:
+        return t0 + dt
+    saved = model.anchors.copy()
+    lo, hi = 0.0, dt  # the lower point is in the ground at lo, out at hi
+    tau = dt * h0 / (h0 - h1)  # the chord's crossing, then Newton
+    tau_state = dt
+    for _ in range(LIFTOFF_ITERATIONS):
+        if not lo < tau < hi:
+            tau = 0.5 * (lo + hi)
+        y_out[:] = y0
+        model.anchors[:] = anchors0
+        rk4_step(t0, y_out, tau, model, controls, work, stages, aux)
+        tau_state = tau
+        h, v = _lowest_point(t0 + tau, y_out, model, r, kin)
+        if h < 0.0:
+            lo = tau
+        else:
+            hi = tau
+        step = -h / v if v > 0.0 else 0.5 * (lo + hi) - tau
+        if abs(step) < LIFTOFF_TOLERANCE_S:
+            break
+        tau += step
+    model.anchors[:] = saved
+    return t0 + tau_state
+
+
+@njit(cache=True)
+def takeoff_outputs(t, y, y_before, anchors_before, dt, model, controls, work, out):
+    """What a takeoff result needs at the takeoff state (t, y) and at the liftoff within the
+    step from (t - dt, y_before, its start anchors anchors_before), into `out`; rhs's
+    auxiliaries at the takeoff state are left in work[-1]."""
     dy = np.zeros(y.shape[0])
+    y_lift = np.empty(y.shape[0])
+    t_lift = liftoff_state(t - dt, y_before, anchors_before, dt, y, model, controls, work,
+                           y_lift)
+    rhs(t_lift, y_lift, dy, model, controls, work)
+    out[_LIFTOFF] = t_lift
+    for k, j in enumerate((_KNEE, _ANKLE)):
+        out[_LIFTOFF + 1 + 3 * k] = y_lift[j]
+        out[_LIFTOFF + 2 + 3 * k] = y_lift[NQ + j]
+        out[_LIFTOFF + 3 + 3 * k] = dy[NQ + j]
     rhs(t, y, dy, model, controls, work)
     body = np.zeros(_N_BODY)
     eom.body_outputs(y[:NQ], y[NQ:2 * NQ], work[2], model.p, body)  # rhs left r at t
@@ -274,6 +341,10 @@ def takeoff_result(t_end, row, g, histories=None, peaks=(math.nan, math.nan)) ->
     `contact_peaks`."""
     com_x, com_y, vx, vy, h_z = row[:5]
     knee, ankle = tuple(row[_N_BODY:_N_BODY + 3]), tuple(row[_N_BODY + 3:_N_BODY + 6])
+    # the flight's extrapolation starts where the foot left (liftoff_state): the foot's
+    # angular acceleration changes by about 1e6 rad/s^3 just after it (session 19)
+    knee_lift = tuple(row[_LIFTOFF + 1:_LIFTOFF + 4])
+    ankle_lift = tuple(row[_LIFTOFF + 4:_LIFTOFF + 7])
     return TakeoffResult(
         ok=True, status=STATUS[TAKEOFF], contact_time_s=t_end,
         peak_height_m=float(com_y + max(vy, 0.0) ** 2 / (2 * g)),
@@ -282,8 +353,9 @@ def takeoff_result(t_end, row, g, histories=None, peaks=(math.nan, math.nan)) ->
         angular_momentum_kg_m2_s=float(-h_z),
         knee_takeoff_deg=math.degrees(knee[0]),
         ankle_takeoff_deg=math.degrees(ankle[0]),
-        knee_flight_max_deg=math.degrees(flight_extrapolated_max(*knee)),
-        ankle_flight_max_deg=math.degrees(flight_extrapolated_max(*ankle)),
+        knee_flight_max_deg=math.degrees(flight_extrapolated_max(*knee_lift)),
+        ankle_flight_max_deg=math.degrees(flight_extrapolated_max(*ankle_lift)),
+        liftoff_time_s=float(row[_LIFTOFF]),
         peak_vertical_force_n=float(peaks[0]), peak_horizontal_force_n=float(peaks[1]),
         histories=histories or {})
 
@@ -389,7 +461,8 @@ class Simulator:
             return TakeoffResult(ok=False, status=STATUS[status], contact_time_s=t_end,
                                  histories=self._histories(n) if keep_histories else {})
         row = np.empty(N_TAKEOFF_OUTPUTS)
-        takeoff_outputs(t_end, y, packed, controls, work, row)
+        takeoff_outputs(t_end, y, self.hist_y[n - 1].copy(), self.hist_anchor[n - 1].copy(),
+                        self.step_s, packed, controls, work, row)
         self.hist_aux[n] = work[-1]
         peaks = np.empty(2)
         contact_peaks(self.hist_aux, n, peaks)
