@@ -99,6 +99,10 @@ def build_parser() -> argparse.ArgumentParser:
                      "(default 1: the same result, and with the reuse of stored starts its "
                      "annealing is about 1.7x faster on one process than on two; README, "
                      "Speed)")
+    mat.add_argument("--threads", type=int, default=1,
+                     help="threads evaluating the annealer's trial points side by side, each "
+                     "with its own simulator and stored starts (the same result as one; "
+                     "default 1; README, Speed)")
     mat.add_argument("--start", type=Path, help="activation file to start from")
     mat.add_argument("--force-plate", nargs="?", const="beside", metavar="CSV",
                      help="match the trial's force plate too: its low-passed ground force "

@@ -145,7 +145,7 @@ def match(args) -> int:
     summary = run_match(args.recording, out_dir=args.out, budget=args.budget, seed=args.seed,
                         workers=args.workers, resume=args.resume, start=args.start,
                         progress=not args.no_progress, fresh=args.fresh, effects=effects,
-                        force_plate=plate, integrator=args.integrator)
+                        force_plate=plate, integrator=args.integrator, threads=args.threads)
     label = " (SYNTHETIC recording)" if summary["synthetic_recording"] else ""
     print(f"recording: {summary['recording']}{label}")
     if summary["score_pct"] is None:

@@ -18,6 +18,7 @@ from highjump.optimise import (
     OptimisationInterrupted,
     PoolEvaluator,
     SerialEvaluator,
+    ThreadedEvaluator,
     anneal,
     cmaes,
 )
@@ -148,6 +149,34 @@ def test_two_worker_pool_is_bit_identical_to_one_worker():
     assert (r.x.tolist(), r.f, r.nfev, r.vm.tolist(), r.termination) == (
         ref.x.tolist(), ref.f, ref.nfev, ref.vm.tolist(), ref.termination)
     assert r.temperatures == ref.temperatures
+
+
+def test_three_threads_are_bit_identical_to_one_and_keep_the_row_order():
+    """Rows go to the copies round robin; values come back in the rows' order (a batch of 5
+    on 3 threads: rows 0 and 3 on the first copy)."""
+    seen = [[], [], []]
+
+    def copy(i):
+        def f(x):
+            seen[i].append(float(x[0]))
+            return neg_rastrigin(x)
+        return f
+
+    settings = AnnealSettings(t0=10.0, ns=10, nt=3, rt=0.5, eps=1e-6, neps=3, maxevl=2000)
+    ref = anneal(SerialEvaluator(neg_rastrigin), [4.0, -3.0], LB2, UB2, settings, seed=9,
+                 progress=False)
+    with ThreadedEvaluator([copy(i) for i in range(3)]) as threads:
+        r = anneal(threads, [4.0, -3.0], LB2, UB2, settings, seed=9, progress=False)
+        for i in range(3):
+            seen[i].clear()
+        X = np.arange(10.0).reshape(5, 2)
+        assert threads.evaluate_batch(X).tolist() == [neg_rastrigin(x) for x in X]
+        assert seen == [[0.0, 6.0], [2.0, 8.0], [4.0]]
+    assert r.extra["batch_size"] == 3 and r.n_wasted > 0
+    assert (r.x.tolist(), r.f, r.nfev, r.vm.tolist(), r.termination) == (
+        ref.x.tolist(), ref.f, ref.nfev, ref.vm.tolist(), ref.termination)
+    with pytest.raises(RuntimeError, match="closed"):
+        threads.evaluate_batch(X)
 
 
 @pytest.mark.multiprocess

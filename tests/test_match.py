@@ -115,3 +115,16 @@ def test_match_on_a_pool_of_two_equals_one_process(tmp_path):
     assert one["parameters"] == two["parameters"]
     assert two["wasted_speculative_evaluations"] > 0
     assert one["wasted_speculative_evaluations"] == 0
+
+
+def test_match_on_two_threads_equals_one(tmp_path):
+    """Two copies of the objective on two threads (the simulator's kernel without the GIL),
+    each with its own stored starts: the same run as one thread, to the last bit."""
+    kw = dict(budget="standard", seed=3, progress=False, evaluations=300)
+    one = run_match(out_dir=tmp_path / "one", **kw)
+    two = run_match(out_dir=tmp_path / "two", threads=2, **kw)
+    assert one["score_pct"] == two["score_pct"]
+    assert one["parameters"] == two["parameters"]
+    assert two["wasted_speculative_evaluations"] > 0 and two["threads"] == 2
+    with pytest.raises(ValueError, match="processes or threads"):
+        run_match(out_dir=tmp_path / "both", workers=2, threads=2, **kw)

@@ -84,6 +84,13 @@ class MatchObjective:
     def __getstate__(self):
         return {**self.__dict__, "_built": None, "_plate": None}
 
+    def copy(self) -> MatchObjective:
+        """The same objective with its own simulator (built): for another thread."""
+        twin = MatchObjective.__new__(MatchObjective)
+        twin.__dict__.update(self.__getstate__())
+        twin.build()
+        return twin
+
     def build(self):
         if self._built is None:
             from highjump.recording.processing import process

@@ -20,7 +20,7 @@ from highjump.match.objective import (
     simulated_angles_deg,
 )
 from highjump.match.score import COMPONENTS, HEIGHT_TOLERANCE_M, SCORED_JOINTS
-from highjump.optimise import BUDGETS, PoolEvaluator, SerialEvaluator, anneal
+from highjump.optimise import BUDGETS, PoolEvaluator, SerialEvaluator, ThreadedEvaluator, anneal
 from highjump.optimise.checkpoint import refuse_to_overwrite
 from highjump.physics.activation import STARTING_GUESS_PATH, load_activations, save_activations
 
@@ -39,7 +39,7 @@ def start_point(activations_path=None) -> np.ndarray:
 def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quick", seed=0,
               workers=1, resume=False, start=None, progress=True, athlete=None,
               fresh=False, effects=None, evaluations=None, force_plate=None,
-              integrator="rk4") -> dict:
+              integrator="rk4", threads=1) -> dict:
     """Anneal the match; refuses to start over on an unfinished checkpoint unless `fresh`.
     `effects` (an EffectSet) are added to the paper's model; the summary names them, so the
     matched model of the studies and the diagnosis is rebuilt with them. `evaluations` caps
@@ -47,6 +47,9 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     CSV; its ground force joins the score (highjump.match.score). `workers` > 1 evaluates
     the annealer's speculative trials on a pool of processes: the same result, but with the
     reuse of stored starts one process is faster (README, Speed) and leaves a core free.
+    `threads` > 1 evaluates them on as many copies of the objective on Python threads (the
+    simulator's kernel releases the GIL): the same result, each copy keeping its stored
+    starts.
     `integrator` "hybrid": the annealer's simulations step by the hybrid scheme
     (highjump.runtime.integrator); the outputs are written from an RK4 simulation of its
     result (the hybrid's objective, score and penalties, kept as
@@ -60,8 +63,16 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     x0 = start_point(start)
     settings = BUDGETS[budget].settings(
         len(x0), T0, **({} if evaluations is None else {"maxevl": int(evaluations)}))
-    evaluator = PoolEvaluator(objective, workers=workers) if workers > 1 else \
-        SerialEvaluator(objective)
+    if workers > 1 and threads > 1:
+        raise ValueError(f"workers={workers} and threads={threads}: choose processes or "
+                         "threads, not both")
+    if threads > 1:
+        evaluator = ThreadedEvaluator([objective] + [objective.copy() for _ in
+                                                     range(threads - 1)])
+    elif workers > 1:
+        evaluator = PoolEvaluator(objective, workers=workers)
+    else:
+        evaluator = SerialEvaluator(objective)
     checkpoint = out / "checkpoint.json"
     began = time.perf_counter()
     try:
@@ -84,7 +95,7 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     return write_outputs(objective, result.x, out, {**extra,
         "budget": budget, "seed": seed, "evaluations": result.nfev,
         "wasted_speculative_evaluations": result.n_wasted, "termination": result.termination,
-        "minutes": elapsed / 60.0, "workers": workers})
+        "minutes": elapsed / 60.0, "workers": workers, "threads": threads})
 
 
 def file_sha256(path) -> str:

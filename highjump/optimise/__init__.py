@@ -7,7 +7,7 @@ from .annealing import Annealer, AnnealStatus, anneal
 from .checkpoint import CheckpointMismatch
 from .cmaes import CmaEs, cmaes
 from .driver import run_optimiser
-from .evaluators import Evaluator, PoolEvaluator, SerialEvaluator, as_evaluator
+from .evaluators import Evaluator, PoolEvaluator, SerialEvaluator, ThreadedEvaluator, as_evaluator
 from .interface import Optimiser, RunStatus
 from .registry import OPTIMISERS, optimiser_named, register
 from .result import OptimisationInterrupted, OptimResult
@@ -16,6 +16,7 @@ from .settings import BUDGETS, AnnealSettings, Budget
 __all__ = [
     "BUDGETS", "OPTIMISERS", "AnnealSettings", "AnnealStatus", "Annealer", "Budget",
     "CheckpointMismatch", "CmaEs", "Evaluator", "OptimResult", "OptimisationInterrupted",
-    "Optimiser", "PoolEvaluator", "RunStatus", "SerialEvaluator", "anneal", "as_evaluator",
+    "Optimiser", "PoolEvaluator", "RunStatus", "SerialEvaluator", "ThreadedEvaluator", "anneal",
+    "as_evaluator",
     "cmaes", "optimiser_named", "register", "run_optimiser",
 ]

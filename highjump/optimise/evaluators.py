@@ -12,7 +12,8 @@ import multiprocessing
 import pickle
 import signal
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -54,6 +55,44 @@ class SerialEvaluator(Evaluator):
     def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
         X = np.atleast_2d(np.asarray(X, dtype=float))
         return _clean([float(self.f(row.copy())) for row in X], len(X))
+
+
+class ThreadedEvaluator(Evaluator):
+    """Evaluates a batch on one Python thread per objective, row j by objectives[j % k].
+
+    For objectives whose work releases the GIL (a simulator's Numba kernel is `nogil`), each
+    with its own state (a simulator's work arrays): k copies of one objective, so the values
+    are those of a serial run. Unlike PoolEvaluator nothing is pickled or sent: a copy keeps
+    its own stored starts (prefix reuse) between batches.
+    """
+
+    def __init__(self, objectives: Sequence[Objective]):
+        if not objectives:
+            raise ValueError("ThreadedEvaluator needs at least one objective")
+        self.objectives = list(objectives)
+        self.workers = len(self.objectives)
+        self._pool = ThreadPoolExecutor(max_workers=self.workers,
+                                        thread_name_prefix="highjump-eval")
+
+    def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
+        if self._pool is None:
+            raise RuntimeError("ThreadedEvaluator is closed")
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        k = self.workers
+
+        def rows(i):
+            return [float(self.objectives[i](X[j].copy())) for j in range(i, len(X), k)]
+
+        per_thread = list(self._pool.map(rows, range(min(k, len(X)))))
+        values = np.empty(len(X))
+        for i, vals in enumerate(per_thread):
+            values[i::k] = vals
+        return _clean(values, len(X))
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
 
 def _worker_main(conn, f: Objective) -> None:

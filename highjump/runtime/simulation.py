@@ -43,7 +43,7 @@ STATUS = {
 }
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # nogil: simulators on several Python threads (ThreadedEvaluator)
 def _integrate(y, model, controls, dt, max_depth, work, stages, hist_y, hist_aux, hist_anchor,
                n0, scheme, coef, hist_ctl):
     """`_step_until_takeoff`, and the anchors at its last state into hist_anchor."""
@@ -311,7 +311,7 @@ def liftoff_state(t0, y0, anchors0, dt, y1, model, controls, work, y_out):
     return t0 + tau_state
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def takeoff_outputs(t, y, y_before, anchors_before, dt, model, controls, work, out):
     """What a takeoff result needs at the takeoff state (t, y) and at the liftoff within the
     step from (t - dt, y_before, its start anchors anchors_before), into `out`; rhs's
