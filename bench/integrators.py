@@ -28,7 +28,8 @@ SCHEMES = ("rk4", "hybrid")
 def rhs_per_takeoff(result, scheme=None) -> int:
     """Right-hand sides of a run, from its histories: 4 an RK4 step, stages + 1 a coarse step
     of `scheme` (default the hybrid's; each holds coarse - 1 interpolated rows), tried and
-    undone ones included (at most stages + 1 each)."""
+    undone ones included (at most stages + 1 each), less one for each step whose first stage
+    was computed already (the step after a coarse step, the RK4 step after an undone one)."""
     from highjump.runtime.integrator import SCHEMES
 
     scheme = scheme or SCHEMES["hybrid"]
@@ -36,7 +37,7 @@ def rhs_per_takeoff(result, scheme=None) -> int:
     inside = int(np.sum(result.histories.get("interpolated", np.zeros(0))))
     coarse = inside // (scheme.coarse - 1)
     undone = int(np.sum(result.histories.get("coarse_undone", np.zeros(0))))
-    return 4 * (rows - scheme.coarse * coarse) + (scheme.stages + 1) * (coarse + undone)
+    return 4 * (rows - scheme.coarse * coarse) + scheme.stages * (coarse + undone)
 
 
 def accuracy(subject) -> dict:

@@ -36,17 +36,20 @@ class Stages:
 
 
 @njit(cache=True)
-def rk4_step(t, y, h, model, controls, work, stages, aux_out):
+def rk4_step(t, y, h, model, controls, work, stages, aux_out, first_known=False):
     """Advance y (in place) from t to t + h; aux_out gets the auxiliaries at (t, y).
+    `first_known`: stages[0] and aux_out already hold the right-hand side at (t, y).
 
     Returns False if any stage failed (mass matrix not positive definite).
     """
     k1, k2, k3, k4, tmp = stages
     aux = work[-1]
     n = y.shape[0]
-    ok = rhs(t, y, k1, model, controls, work)
-    for i in range(aux.shape[0]):
-        aux_out[i] = aux[i]
+    ok = True
+    if not first_known:
+        ok = rhs(t, y, k1, model, controls, work)
+        for i in range(aux.shape[0]):
+            aux_out[i] = aux[i]
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k1[i]
     ok &= rhs(t + 0.5 * h, tmp, k2, model, controls, work)
@@ -104,16 +107,19 @@ def rkc_coefficients(s: int, damping: float = 2.0 / 13.0) -> tuple[np.ndarray, f
 
 
 @njit(cache=True)
-def rkc_step(t, y, h, coef, model, controls, work, stages, aux_out):
+def rkc_step(t, y, h, coef, model, controls, work, stages, aux_out, first_known=False):
     """Advance y (in place) from t to t + h by RKC2 with coef = rkc_coefficients(s)[0];
-    aux_out gets the auxiliaries at (t, y). Returns False if any stage failed."""
+    aux_out gets the auxiliaries at (t, y) (`first_known`: stages[0] and aux_out hold them
+    already). Returns False if any stage failed; stages[0] keeps F(t, y)."""
     f0, fj, y1, y2, y0 = stages  # F(y0), F(Y_j-1), Y_j-1, Y_j-2, y0
     aux = work[-1]
     n = y.shape[0]
     s = coef.shape[1] - 1
-    ok = rhs(t, y, f0, model, controls, work)
-    for i in range(aux.shape[0]):
-        aux_out[i] = aux[i]
+    ok = True
+    if not first_known:
+        ok = rhs(t, y, f0, model, controls, work)
+        for i in range(aux.shape[0]):
+            aux_out[i] = aux[i]
     for i in range(n):
         y0[i] = y[i]
         y2[i] = y[i]

@@ -139,6 +139,7 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     quiet, fy_last = hist_ctl[n0, 0], hist_ctl[n0, 1]
     max_steps = hist_y.shape[0] - 1
     n = n0
+    known = False  # stages[0] and hist_aux[n] hold the right-hand side at (t, y) already
     while n < max_steps:
         t = n * dt
         hist_y[n] = y
@@ -150,11 +151,13 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
             y_start[:] = y
             before[0], before[1] = anchors[0], anchors[1]
             accept = rkc_step(t, y, coarse * dt, coef, model, controls, work, stages,
-                              hist_aux[n])
+                              hist_aux[n], known)
+            stages_ok = accept
             accept = accept and _after_step(y, model, t + coarse * dt, max_depth, r, kin,
                                             free_foot) < 0
             if accept:  # the end's right-hand side: every force law in the same regime
-                accept = rhs(t + coarse * dt, y, stages[1], model, controls, work)
+                # (at the time the next step starts from, to the last bit: reused there)
+                accept = rhs((n + coarse) * dt, y, stages[1], model, controls, work)
                 accept = accept and _same_regime(hist_aux[n], work[-1])
             if accept:  # still in the ground, no point landed, lifted or slid
                 accept = forces.update_anchors(kin, anchors, contact, f)
@@ -171,12 +174,19 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
                     hist_ctl[n + k, 1] = np.nan
                 hist_y[n + coarse] = y
                 fy_last = f[1] + f[3]
+                # the end's right-hand side (same state and anchors) is the next step's first
+                stages[0][:] = stages[1]
+                hist_aux[n + coarse] = work[-1]
+                known = True
                 n += coarse
                 continue
             y[:] = y_start  # undone: RK4 steps, and no new attempt before its span has passed
             anchors[0], anchors[1] = before[0], before[1]
             quiet = quiet_needed - coarse
-        if not rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n]):
+            known = stages_ok  # stages[0]: the right-hand side at the start, kept
+        ok = rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n], known)
+        known = False
+        if not ok:
             hist_y[n + 1] = np.nan  # the step has no result (the solve left udot unset)
             return NOT_POSITIVE_DEFINITE, n + 1
         hist_y[n + 1] = y
