@@ -76,3 +76,22 @@ def test_liftoff_is_where_the_foot_leaves_the_ground(opt4):
     crossing = t[last_in] + (t[last_in + 1] - t[last_in]) * h0 / (h0 - h1)
     assert abs(coarse.liftoff_time_s - crossing) < 5e-5
     assert abs(fine.liftoff_time_s - crossing) < 1e-6
+
+
+def test_a_toe_that_touches_again_after_the_takeoff_step_moves_the_liftoff():
+    """The standard Opt 3 of session 19 ends with its toe rising at 5 cm/s, 10 um above the
+    ground, and touching again for 2 ms: at 0.4 ms the takeoff rule sees the touch (takeoff
+    at 179.2 ms), at 0.1 ms it fires at 176.5 ms. The flight starts at the last liftoff
+    (final_liftoff, 178.8 ms) at both steps: the ankle's extrapolation agrees within 1 deg
+    (from the takeoff step's liftoff: 134 against 698 deg at 0.1 ms), the contact time is
+    the takeoff rule's."""
+    folder = FIXTURE / "hover"
+    model = MatchedModel(folder / "match_summary.json")
+    x = load_activations(folder / "opt3_activations.toml")
+    coarse = _simulator(model, 4e-4).run(x, keep_histories=False)
+    fine = _simulator(model, 1e-4).run(x, keep_histories=False)
+    assert coarse.contact_time_s == pytest.approx(0.1792) and fine.contact_time_s < 0.177
+    assert fine.liftoff_time_s > fine.contact_time_s + 2e-3
+    assert abs(coarse.liftoff_time_s - fine.liftoff_time_s) < 1e-4
+    assert abs(coarse.ankle_flight_max_deg - fine.ankle_flight_max_deg) < 1.0
+    assert fine.ankle_flight_max_deg < LIMITS_DEG["ankle"]

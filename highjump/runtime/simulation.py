@@ -224,7 +224,7 @@ class TakeoffResult:
     ankle_takeoff_deg: float = math.nan
     knee_flight_max_deg: float = math.nan  # from the liftoff instant (liftoff_state)
     ankle_flight_max_deg: float = math.nan
-    liftoff_time_s: float = math.nan  # the foot leaves the ground, within the last step
+    liftoff_time_s: float = math.nan  # where the flight extrapolation starts (final_liftoff)
     # largest total ground force over the contact (N): vertical, and horizontal magnitude
     peak_vertical_force_n: float = math.nan
     peak_horizontal_force_n: float = math.nan
@@ -267,6 +267,10 @@ _LIFTOFF = _N_BODY + 6
 N_TAKEOFF_OUTPUTS = _N_BODY + 13
 LIFTOFF_TOLERANCE_S = 1e-9
 LIFTOFF_ITERATIONS = 8
+# the flight extrapolation's liftoff: the last one before the foot stays out this long
+# (a toe that rises a few um and touches again is still on the ground; final_liftoff)
+LIFTOFF_CONFIRMATION_S = 0.002
+LIFTOFF_SEARCH_S = 0.010
 
 
 @njit(cache=True)
@@ -321,15 +325,66 @@ def liftoff_state(t0, y0, anchors0, dt, y1, model, controls, work, y_out):
     return t0 + tau_state
 
 
+@njit(cache=True)
+def final_liftoff(t, y, dt, model, controls, work, t_lift, y_lift):
+    """The last liftoff before the foot has stayed out of the ground for
+    LIFTOFF_CONFIRMATION_S, from the takeoff state (t, y) and its step's liftoff (t_lift,
+    y_lift, replaced by a later one); returns its instant. Steps on from the takeoff with
+    the same law (no more than LIFTOFF_SEARCH_S): a toe the takeoff rule let go while rising
+    at a few cm/s, which touches down again 0.5-1 ms later, leaves for good after that, and
+    the flight starts there at every step (session 19: at 0.4 ms the rule saw the touch, at
+    0.1 ms it did not, and the ankle's extrapolation was 134 against 698 deg). The takeoff
+    itself (contact time, takeoff state) is not moved."""
+    r, kin = work[2], work[4]
+    aux = np.empty(N_AUX)
+    f = np.empty(4)
+    stages = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
+              np.zeros(N_STATE))
+    saved = model.anchors.copy()
+    y_now, y_prev = y.copy(), np.empty(y.shape[0])
+    anchors_prev = np.empty(2)
+    n_confirm = int(math.ceil(LIFTOFF_CONFIRMATION_S / dt - 1e-9))
+    n_max = int(math.ceil(LIFTOFF_SEARCH_S / dt - 1e-9))
+    n0 = int(round(t / dt))
+    out_steps, was_in = 0, False
+    for k in range(n_max):
+        y_prev[:] = y_now
+        anchors_prev[:] = model.anchors
+        if not rk4_step((n0 + k) * dt, y_now, dt, model, controls, work, stages, aux):
+            break
+        ok = True
+        for i in range(y_now.shape[0]):
+            ok = ok and math.isfinite(y_now[i])
+        if not ok:
+            break
+        prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n,
+                                (n0 + k + 1) * dt, r)
+        eom.contact_kinematics(y_now[:NQ], y_now[NQ:2 * NQ], r, model.p, kin)
+        if forces.update_anchors(kin, model.anchors, model.contact, f):  # in the ground
+            was_in, out_steps = True, 0
+            continue
+        if was_in:  # left again within this step
+            t_lift = liftoff_state((n0 + k) * dt, y_prev, anchors_prev, dt, y_now, model,
+                                   controls, work, y_lift)
+            was_in = False
+        out_steps += 1
+        if out_steps >= n_confirm:
+            break
+    model.anchors[:] = saved
+    return t_lift
+
+
 @njit(cache=True, nogil=True)
 def takeoff_outputs(t, y, y_before, anchors_before, dt, model, controls, work, out):
-    """What a takeoff result needs at the takeoff state (t, y) and at the liftoff within the
-    step from (t - dt, y_before, its start anchors anchors_before), into `out`; rhs's
-    auxiliaries at the takeoff state are left in work[-1]."""
+    """What a takeoff result needs at the takeoff state (t, y) and at the liftoff the flight
+    extrapolation starts from (the takeoff step's, from (t - dt, y_before, its start anchors
+    anchors_before), or a later one: final_liftoff), into `out`; rhs's auxiliaries at the
+    takeoff state are left in work[-1]."""
     dy = np.zeros(y.shape[0])
     y_lift = np.empty(y.shape[0])
     t_lift = liftoff_state(t - dt, y_before, anchors_before, dt, y, model, controls, work,
                            y_lift)
+    t_lift = final_liftoff(t, y, dt, model, controls, work, t_lift, y_lift)
     rhs(t_lift, y_lift, dy, model, controls, work)
     out[_LIFTOFF] = t_lift
     for k, j in enumerate((_KNEE, _ANKLE)):
@@ -351,8 +406,8 @@ def takeoff_result(t_end, row, g, histories=None, peaks=(math.nan, math.nan)) ->
     `contact_peaks`."""
     com_x, com_y, vx, vy, h_z = row[:5]
     knee, ankle = tuple(row[_N_BODY:_N_BODY + 3]), tuple(row[_N_BODY + 3:_N_BODY + 6])
-    # the flight's extrapolation starts where the foot left (liftoff_state): the foot's
-    # angular acceleration changes by about 1e6 rad/s^3 just after it (session 19)
+    # the flight's extrapolation starts where the foot left for good (liftoff_state,
+    # final_liftoff): the foot's angular acceleration changes by about 1e6 rad/s^3 there
     knee_lift = tuple(row[_LIFTOFF + 1:_LIFTOFF + 4])
     ankle_lift = tuple(row[_LIFTOFF + 4:_LIFTOFF + 7])
     return TakeoffResult(
