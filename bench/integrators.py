@@ -29,7 +29,10 @@ def rhs_per_takeoff(result, scheme=None) -> int:
     """Right-hand sides of a run, from its histories: 4 an RK4 step, stages + 1 a coarse step
     of `scheme` (default the hybrid's; each holds coarse - 1 interpolated rows), tried and
     undone ones included (at most stages + 1 each), less one for each step whose first stage
-    was computed already (the step after a coarse step, the RK4 step after an undone one)."""
+    was computed already (the step after a coarse step, the RK4 step after an undone one).
+    The integration's only: the liftoff search after the takeoff (takeoff_outputs: 4 per
+    Newton sub-step, at most 8, 4 per step of the 2 ms confirmation, 2 more) costs either
+    scheme the same."""
     from highjump.runtime.integrator import SCHEMES
 
     scheme = scheme or SCHEMES["hybrid"]

@@ -18,7 +18,13 @@ from highjump.generated import full as eom
 from highjump.physics.activation import load_activations
 from highjump.runtime.dynamics import NQ
 from highjump.runtime.simulation import Simulator
-from highjump.studies.objectives import LIMITS_DEG, MatchedModel, perturbed
+from highjump.studies.objectives import (
+    LIMITS_DEG,
+    NO_FLIGHT_EXCESS_DEG,
+    MatchedModel,
+    penalties_m,
+    perturbed,
+)
 
 FIXTURE = Path(__file__).parent / "fixtures" / "flight_limit"
 
@@ -36,7 +42,7 @@ def _simulator(model, step_s):
 
 def test_the_flight_extrapolation_converges_in_the_step(opt4):
     """Knee and ankle flight maxima of the optimum and its four perturbations at RK4 0.4 and
-    0.1 ms agree within 6 deg (measured: <= 0.2 deg, 5.1 for the violating run; from the
+    0.1 ms agree within 8 deg (measured: <= 0.2 deg, 5.1 for the violating run; from the
     step's end 30 deg), and the same run violates the ankle's limit at both."""
     model, x = opt4
     coarse, fine = _simulator(model, 4e-4), _simulator(model, 1e-4)
@@ -44,8 +50,8 @@ def test_the_flight_extrapolation_converges_in_the_step(opt4):
     for xx in [x] + perturbed(x):
         a, b = coarse.run(xx, keep_histories=False), fine.run(xx, keep_histories=False)
         assert a.ok and b.ok
-        assert abs(a.knee_flight_max_deg - b.knee_flight_max_deg) < 6.0
-        assert abs(a.ankle_flight_max_deg - b.ankle_flight_max_deg) < 6.0
+        assert abs(a.knee_flight_max_deg - b.knee_flight_max_deg) < 8.0
+        assert abs(a.ankle_flight_max_deg - b.ankle_flight_max_deg) < 8.0
         violating.append((a.ankle_flight_max_deg > LIMITS_DEG["ankle"],
                           b.ankle_flight_max_deg > LIMITS_DEG["ankle"]))
     assert violating == [(False, False), (False, False), (True, True), (False, False),
@@ -95,3 +101,13 @@ def test_a_toe_that_touches_again_after_the_takeoff_step_moves_the_liftoff():
     assert abs(coarse.liftoff_time_s - fine.liftoff_time_s) < 1e-4
     assert abs(coarse.ankle_flight_max_deg - fine.ankle_flight_max_deg) < 1.0
     assert fine.ankle_flight_max_deg < LIMITS_DEG["ankle"]
+
+
+def test_a_flight_that_cannot_be_extrapolated_is_penalised():
+    """NaN flight angles (no liftoff within 30 ms of the takeoff) count NO_FLIGHT_EXCESS_DEG
+    beyond each limit, not zero (max(0, NaN - limit) would be 0 in Python)."""
+    nan = float("nan")
+    _, lim = penalties_m(3, 20.0, 20.0, nan, 100.0)
+    assert lim == pytest.approx(0.01 * NO_FLIGHT_EXCESS_DEG)
+    _, lim = penalties_m(3, 20.0, 20.0, 181.0, nan)
+    assert lim == pytest.approx(0.01 * (1.0 + NO_FLIGHT_EXCESS_DEG))

@@ -48,8 +48,9 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     the annealer's speculative trials on a pool of processes: the same result, but with the
     reuse of stored starts one process is faster (README, Speed) and leaves a core free.
     `threads` > 1 evaluates them on as many copies of the objective on Python threads (the
-    simulator's kernel releases the GIL): the same result, each copy keeping its stored
-    starts.
+    simulator's kernel releases the GIL), each copy keeping its stored starts: the same
+    result with RK4 (tested; the hybrid's stored starts are exact only for changes lasting
+    half a step, highjump.runtime.prefix_cache, so there it may differ).
     `integrator` "hybrid": the annealer's simulations step by the hybrid scheme
     (highjump.runtime.integrator); the outputs are written from an RK4 simulation of its
     result (the hybrid's objective, score and penalties, kept as
@@ -63,6 +64,8 @@ def run_match(recording=DEFAULT_RECORDING, out_dir="results/match", budget="quic
     x0 = start_point(start)
     settings = BUDGETS[budget].settings(
         len(x0), T0, **({} if evaluations is None else {"maxevl": int(evaluations)}))
+    if threads < 1 or workers < 1:
+        raise ValueError(f"workers={workers}, threads={threads}: expected at least 1 each")
     if workers > 1 and threads > 1:
         raise ValueError(f"workers={workers} and threads={threads}: choose processes or "
                          "threads, not both")

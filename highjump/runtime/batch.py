@@ -60,8 +60,7 @@ def _takeoff_batch(controls, model, dt, max_depth, n0, preset, hist_y, hist_aux,
         out[i, STATUS_COL] = status
         out[i, STEPS_COL] = n
         if status == TAKEOFF:
-            takeoff_outputs(n * dt, hist_y[i, n].copy(), hist_y[i, n - 1].copy(),
-                            hist_anchor[i, n - 1].copy(), dt, m, x, work,
+            takeoff_outputs(n, dt, hist_y[i], hist_anchor[i], m, x, work,
                             out[i, OUTPUTS_COL:])
             hist_aux[i, n] = work[-1]
             contact_peaks(hist_aux[i], n, out[i, PEAKS_COL:OUTPUTS_COL])

@@ -270,7 +270,7 @@ LIFTOFF_ITERATIONS = 8
 # the flight extrapolation's liftoff: the last one before the foot stays out this long
 # (a toe that rises a few um and touches again is still on the ground; final_liftoff)
 LIFTOFF_CONFIRMATION_S = 0.002
-LIFTOFF_SEARCH_S = 0.010
+LIFTOFF_SEARCH_S = 0.030
 
 
 @njit(cache=True)
@@ -283,28 +283,27 @@ def _lowest_point(t, y, model, r, kin):
 
 
 @njit(cache=True)
-def liftoff_state(t0, y0, anchors0, dt, y1, model, controls, work, y_out):
-    """The instant in the takeoff step from (t0, y0) to (t0 + dt, y1) at which the foot leaves
-    the ground (its lower point rises through it), its state into y_out; returns the instant.
+def liftoff_state(n, dt, y0, anchors0, y1, model, controls, work, y_out):
+    """The instant in step n (from (n dt, y0) to ((n + 1) dt, y1), the lower foot point in the
+    ground at its start and out at its end) at which that point rises through the ground, its
+    state into y_out; returns the instant (s).
 
-    The takeoff state is the step's end, up to one step after the foot left: the liftoff
-    quantities that change within a fraction of a ms are taken here instead. The state is an
-    RK4 step from the step's start (y0, its anchors anchors0) of the length found by a
-    bracketed Newton iteration on the lower point's height; with the foot already out at t0
-    (a point still descending delayed the takeoff) it is the step's end."""
+    The state is an RK4 step from the step's start (y0, its anchors anchors0) of the length
+    found by a bracketed Newton iteration on the lower point's height (converged to 1e-9 s):
+    the takeoff state is the step's end, up to one step after the foot left, and the liftoff
+    quantities change within a fraction of a ms."""
     r, kin = work[2], work[4]
     aux = np.empty(N_AUX)
     stages = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
               np.zeros(N_STATE))
+    t0 = n * dt
     h0, _ = _lowest_point(t0, y0, model, r, kin)
-    h1, _ = _lowest_point(t0 + dt, y1, model, r, kin)
-    y_out[:] = y1
-    if h0 >= 0.0:
-        return t0 + dt
+    h1, _ = _lowest_point((n + 1) * dt, y1, model, r, kin)
     saved = model.anchors.copy()
     lo, hi = 0.0, dt  # the lower point is in the ground at lo, out at hi
     tau = dt * h0 / (h0 - h1)  # the chord's crossing, then Newton
     tau_state = dt
+    y_out[:] = y1
     for _ in range(LIFTOFF_ITERATIONS):
         if not lo < tau < hi:
             tau = 0.5 * (lo + hi)
@@ -326,15 +325,33 @@ def liftoff_state(t0, y0, anchors0, dt, y1, model, controls, work, y_out):
 
 
 @njit(cache=True)
-def final_liftoff(t, y, dt, model, controls, work, t_lift, y_lift):
+def takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, y_lift):
+    """liftoff_state in the last step before the takeoff at step n whose start has a foot
+    point in the ground (the takeoff step, or an earlier one when a point still descending
+    out of the ground delayed the takeoff rule); the takeoff state if none has."""
+    r, kin = work[2], work[4]
+    k = n - 1
+    while k >= 0:
+        h, _ = _lowest_point(k * dt, hist_y[k], model, r, kin)
+        if h < 0.0:
+            return liftoff_state(k, dt, hist_y[k], hist_anchor[k], hist_y[k + 1], model,
+                                 controls, work, y_lift)
+        k -= 1
+    y_lift[:] = hist_y[n]
+    return n * dt
+
+
+@njit(cache=True)
+def final_liftoff(n, dt, y, model, controls, work, t_lift, y_lift):
     """The last liftoff before the foot has stayed out of the ground for
-    LIFTOFF_CONFIRMATION_S, from the takeoff state (t, y) and its step's liftoff (t_lift,
-    y_lift, replaced by a later one); returns its instant. Steps on from the takeoff with
-    the same law (no more than LIFTOFF_SEARCH_S): a toe the takeoff rule let go while rising
-    at a few cm/s, which touches down again 0.5-1 ms later, leaves for good after that, and
-    the flight starts there at every step (session 19: at 0.4 ms the rule saw the touch, at
-    0.1 ms it did not, and the ankle's extrapolation was 134 against 698 deg). The takeoff
-    itself (contact time, takeoff state) is not moved."""
+    LIFTOFF_CONFIRMATION_S, from the takeoff state y at step n and the takeoff step's
+    liftoff (t_lift, y_lift, replaced by a later one); returns its instant, NaN if the foot
+    is in the ground LIFTOFF_SEARCH_S after the takeoff (no flight). Steps on from the
+    takeoff with the same law: a toe the takeoff rule let go while rising at a few cm/s,
+    which touches down again 0.5-1 ms later, leaves for good after that, and the flight
+    starts there at every step (session 19: at 0.4 ms the rule saw the touch, at 0.1 ms it
+    did not, and the ankle's extrapolation was 134 against 698 deg). The takeoff itself
+    (contact time, takeoff state) is not moved."""
     r, kin = work[2], work[4]
     aux = np.empty(N_AUX)
     f = np.empty(4)
@@ -345,52 +362,51 @@ def final_liftoff(t, y, dt, model, controls, work, t_lift, y_lift):
     anchors_prev = np.empty(2)
     n_confirm = int(math.ceil(LIFTOFF_CONFIRMATION_S / dt - 1e-9))
     n_max = int(math.ceil(LIFTOFF_SEARCH_S / dt - 1e-9))
-    n0 = int(round(t / dt))
-    out_steps, was_in = 0, False
-    for k in range(n_max):
+    out_steps, in_ground = 0, False
+    for k in range(n, n + n_max):
         y_prev[:] = y_now
         anchors_prev[:] = model.anchors
-        if not rk4_step((n0 + k) * dt, y_now, dt, model, controls, work, stages, aux):
-            break
-        ok = True
+        finite = rk4_step(k * dt, y_now, dt, model, controls, work, stages, aux)
         for i in range(y_now.shape[0]):
-            ok = ok and math.isfinite(y_now[i])
-        if not ok:
+            finite = finite and math.isfinite(y_now[i])
+        if not finite:  # the flight from the last liftoff found
             break
-        prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n,
-                                (n0 + k + 1) * dt, r)
+        prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, (k + 1) * dt, r)
         eom.contact_kinematics(y_now[:NQ], y_now[NQ:2 * NQ], r, model.p, kin)
-        if forces.update_anchors(kin, model.anchors, model.contact, f):  # in the ground
-            was_in, out_steps = True, 0
+        was_in = in_ground
+        in_ground = forces.update_anchors(kin, model.anchors, model.contact, f)
+        if in_ground:
+            out_steps = 0
             continue
         if was_in:  # left again within this step
-            t_lift = liftoff_state((n0 + k) * dt, y_prev, anchors_prev, dt, y_now, model,
-                                   controls, work, y_lift)
-            was_in = False
+            t_lift = liftoff_state(k, dt, y_prev, anchors_prev, y_now, model, controls, work,
+                                   y_lift)
         out_steps += 1
         if out_steps >= n_confirm:
             break
     model.anchors[:] = saved
-    return t_lift
+    return np.nan if in_ground else t_lift
 
 
 @njit(cache=True, nogil=True)
-def takeoff_outputs(t, y, y_before, anchors_before, dt, model, controls, work, out):
-    """What a takeoff result needs at the takeoff state (t, y) and at the liftoff the flight
-    extrapolation starts from (the takeoff step's, from (t - dt, y_before, its start anchors
-    anchors_before), or a later one: final_liftoff), into `out`; rhs's auxiliaries at the
-    takeoff state are left in work[-1]."""
+def takeoff_outputs(n, dt, hist_y, hist_anchor, model, controls, work, out):
+    """What a takeoff result needs at the takeoff state (step n of hist_y) and at the liftoff
+    the flight extrapolation starts from (takeoff_step_liftoff, final_liftoff), into `out`;
+    rhs's auxiliaries at the takeoff state are left in work[-1]."""
+    t = n * dt
+    y = hist_y[n].copy()
     dy = np.zeros(y.shape[0])
     y_lift = np.empty(y.shape[0])
-    t_lift = liftoff_state(t - dt, y_before, anchors_before, dt, y, model, controls, work,
-                           y_lift)
-    t_lift = final_liftoff(t, y, dt, model, controls, work, t_lift, y_lift)
-    rhs(t_lift, y_lift, dy, model, controls, work)
-    out[_LIFTOFF] = t_lift
-    for k, j in enumerate((_KNEE, _ANKLE)):
-        out[_LIFTOFF + 1 + 3 * k] = y_lift[j]
-        out[_LIFTOFF + 2 + 3 * k] = y_lift[NQ + j]
-        out[_LIFTOFF + 3 + 3 * k] = dy[NQ + j]
+    t_lift = takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, y_lift)
+    t_lift = final_liftoff(n, dt, y, model, controls, work, t_lift, y_lift)
+    out[_LIFTOFF:_LIFTOFF + 7] = np.nan  # no flight to extrapolate (final_liftoff)
+    if math.isfinite(t_lift):
+        rhs(t_lift, y_lift, dy, model, controls, work)
+        out[_LIFTOFF] = t_lift
+        for k, j in enumerate((_KNEE, _ANKLE)):
+            out[_LIFTOFF + 1 + 3 * k] = y_lift[j]
+            out[_LIFTOFF + 2 + 3 * k] = y_lift[NQ + j]
+            out[_LIFTOFF + 3 + 3 * k] = dy[NQ + j]
     rhs(t, y, dy, model, controls, work)
     body = np.zeros(_N_BODY)
     eom.body_outputs(y[:NQ], y[NQ:2 * NQ], work[2], model.p, body)  # rhs left r at t
@@ -519,15 +535,14 @@ class Simulator:
         work = self.work.arrays()
         packed = model.packed()
         status, n = self._steps(controls, y0, packed, work)
-        y = self.hist_y[n].copy()
         t_end = n * self.step_s
         if status != TAKEOFF:
             self.hist_aux[n] = np.nan  # no right-hand side at the failed state
             return TakeoffResult(ok=False, status=STATUS[status], contact_time_s=t_end,
                                  histories=self._histories(n) if keep_histories else {})
         row = np.empty(N_TAKEOFF_OUTPUTS)
-        takeoff_outputs(t_end, y, self.hist_y[n - 1].copy(), self.hist_anchor[n - 1].copy(),
-                        self.step_s, packed, controls, work, row)
+        takeoff_outputs(n, self.step_s, self.hist_y, self.hist_anchor, packed, controls, work,
+                        row)
         self.hist_aux[n] = work[-1]
         peaks = np.empty(2)
         contact_peaks(self.hist_aux, n, peaks)

@@ -20,6 +20,7 @@ weights, above the published range of running jumps (docs/notes/forefoot_slap.md
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +37,9 @@ AM_TOLERANCE_PCT = 10.0
 AM_PENALTY_M_PER_PCT = 0.05
 LIMIT_PENALTY_M_PER_DEG = 0.01
 LIMITS_DEG = {"knee": 180.0, "ankle": 160.0}
+# a flight angle that cannot be extrapolated (NaN: the foot back in the ground 30 ms after the
+# takeoff, highjump.runtime.simulation.final_liftoff) counts as this far beyond its limit
+NO_FLIGHT_EXCESS_DEG = 180.0
 PERTURBATION_S = 0.005
 FORCE_PENALTY_M_PER_BW = 0.05
 # The paper: "The onset timings of the torque generators of these two joints were varied by
@@ -74,9 +78,16 @@ class Outcome:
         am_pct = 100 * abs(self.angular_momentum_kg_m2_s - recorded_am) / abs(recorded_am)
         return {"angular_momentum": am_pct > AM_TOLERANCE_PCT,
                 "knee_takeoff": self.knee_takeoff_deg > LIMITS_DEG["knee"],
-                "knee_flight": self.knee_flight_deg > LIMITS_DEG["knee"],
+                "knee_flight": beyond_limit_deg(self.knee_flight_deg, "knee") > 0.0,
                 "ankle_takeoff": self.ankle_takeoff_deg > LIMITS_DEG["ankle"],
-                "ankle_flight": self.ankle_flight_deg > LIMITS_DEG["ankle"]}
+                "ankle_flight": beyond_limit_deg(self.ankle_flight_deg, "ankle") > 0.0}
+
+
+def beyond_limit_deg(angle_deg: float, joint: str) -> float:
+    """Degrees a flight angle goes beyond its joint's limit (NO_FLIGHT_EXCESS_DEG if NaN)."""
+    if not math.isfinite(angle_deg):
+        return NO_FLIGHT_EXCESS_DEG
+    return max(0.0, angle_deg - LIMITS_DEG[joint])
 
 
 def penalties_m(kind: int, angular_momentum, recorded_am, knee_flight_deg, ankle_flight_deg,
@@ -91,8 +102,8 @@ def penalties_m(kind: int, angular_momentum, recorded_am, knee_flight_deg, ankle
         am_pen = AM_PENALTY_M_PER_PCT * max(0.0, outside - AM_TOLERANCE_PCT)
     lim_pen = 0.0
     if kind >= 3:
-        lim_pen = LIMIT_PENALTY_M_PER_DEG * (max(0.0, knee_flight_deg - LIMITS_DEG["knee"])
-                                             + max(0.0, ankle_flight_deg - LIMITS_DEG["ankle"]))
+        lim_pen = LIMIT_PENALTY_M_PER_DEG * (beyond_limit_deg(knee_flight_deg, "knee")
+                                             + beyond_limit_deg(ankle_flight_deg, "ankle"))
     return am_pen, lim_pen
 
 
