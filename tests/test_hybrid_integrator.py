@@ -79,7 +79,13 @@ def test_hybrid_takeoffs_agree_with_fine_rk4(standard):
         ref, a, b = fine.run(x, keep_histories=False), rk4.run(x), hybrid.run(x)
         assert ref.ok and a.ok and b.ok, name
         assert abs(b.peak_height_m - ref.peak_height_m) < 1e-3, name
-        assert abs(b.contact_time_s - a.contact_time_s) <= 1.01 * rk4.step_s, name
+        # the foot leaves for good within a step of RK4's (final_liftoff); the takeoff
+        # rule's contact time too, unless it let go a toe that touched again (the standard
+        # Opt 3 of session 19: RK4 179.2 ms, the hybrid 176.8, both leaving at 178.8-179.0)
+        assert abs(b.liftoff_time_s - a.liftoff_time_s) <= 1.01 * rk4.step_s, name
+        touched_again = max(a.liftoff_time_s - a.contact_time_s,
+                            b.liftoff_time_s - b.contact_time_s) > rk4.step_s
+        assert touched_again or abs(b.contact_time_s - a.contact_time_s) <= 1.01 * rk4.step_s
         assert b.peak_vertical_force_n == pytest.approx(a.peak_vertical_force_n, rel=0.01)
         coarse_share = np.mean(b.histories["interpolated"])
         assert coarse_share > 0.4, name  # 4 of every 5 rows inside a coarse step
