@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     mat.add_argument("--threads", type=int, default=1,
                      help="threads evaluating the annealer's trial points side by side, each "
                      "with its own simulator and stored starts (the same result as one; "
-                     "default 1; README, Speed)")
+                     "default 1: two were slower, x0.89 on the quick match; README, Speed)")
     mat.add_argument("--start", type=Path, help="activation file to start from")
     mat.add_argument("--force-plate", nargs="?", const="beside", metavar="CSV",
                      help="match the trial's force plate too: its low-passed ground force "
