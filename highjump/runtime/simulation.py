@@ -283,7 +283,7 @@ def _lowest_point(t, y, model, r, kin):
 
 
 @njit(cache=True)
-def liftoff_state(n, dt, y0, anchors0, y1, model, controls, work, y_out):
+def liftoff_state(n, dt, y0, anchors0, y1, model, controls, work, stages, aux, y_out):
     """The instant in step n (from (n dt, y0) to ((n + 1) dt, y1), the lower foot point in the
     ground at its start and out at its end) at which that point rises through the ground, its
     state into y_out; returns the instant (s).
@@ -291,11 +291,8 @@ def liftoff_state(n, dt, y0, anchors0, y1, model, controls, work, y_out):
     The state is an RK4 step from the step's start (y0, its anchors anchors0) of the length
     found by a bracketed Newton iteration on the lower point's height (converged to 1e-9 s):
     the takeoff state is the step's end, up to one step after the foot left, and the liftoff
-    quantities change within a fraction of a ms."""
+    quantities change within a fraction of a ms. stages, aux: scratch for rk4_step."""
     r, kin = work[2], work[4]
-    aux = np.empty(N_AUX)
-    stages = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
-              np.zeros(N_STATE))
     t0 = n * dt
     h0, _ = _lowest_point(t0, y0, model, r, kin)
     h1, _ = _lowest_point((n + 1) * dt, y1, model, r, kin)
@@ -303,7 +300,6 @@ def liftoff_state(n, dt, y0, anchors0, y1, model, controls, work, y_out):
     lo, hi = 0.0, dt  # the lower point is in the ground at lo, out at hi
     tau = dt * h0 / (h0 - h1)  # the chord's crossing, then Newton
     tau_state = dt
-    y_out[:] = y1
     for _ in range(LIFTOFF_ITERATIONS):
         if not lo < tau < hi:
             tau = 0.5 * (lo + hi)
@@ -325,7 +321,8 @@ def liftoff_state(n, dt, y0, anchors0, y1, model, controls, work, y_out):
 
 
 @njit(cache=True)
-def takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, y_lift):
+def takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, stages, aux,
+                         y_lift):
     """liftoff_state in the last step before the takeoff at step n whose start has a foot
     point in the ground (the takeoff step, or an earlier one when a point still descending
     out of the ground delayed the takeoff rule); the takeoff state if none has."""
@@ -335,14 +332,14 @@ def takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, y_li
         h, _ = _lowest_point(k * dt, hist_y[k], model, r, kin)
         if h < 0.0:
             return liftoff_state(k, dt, hist_y[k], hist_anchor[k], hist_y[k + 1], model,
-                                 controls, work, y_lift)
+                                 controls, work, stages, aux, y_lift)
         k -= 1
     y_lift[:] = hist_y[n]
     return n * dt
 
 
 @njit(cache=True)
-def final_liftoff(n, dt, y, model, controls, work, t_lift, y_lift):
+def final_liftoff(n, dt, y, model, controls, work, stages, aux, t_lift, y_lift):
     """The last liftoff before the foot has stayed out of the ground for
     LIFTOFF_CONFIRMATION_S, from the takeoff state y at step n and the takeoff step's
     liftoff (t_lift, y_lift, replaced by a later one); returns its instant, NaN if the foot
@@ -353,10 +350,7 @@ def final_liftoff(n, dt, y, model, controls, work, t_lift, y_lift):
     did not, and the ankle's extrapolation was 134 against 698 deg). The takeoff itself
     (contact time, takeoff state) is not moved."""
     r, kin = work[2], work[4]
-    aux = np.empty(N_AUX)
     f = np.empty(4)
-    stages = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
-              np.zeros(N_STATE))
     saved = model.anchors.copy()
     y_now, y_prev = y.copy(), np.empty(y.shape[0])
     anchors_prev = np.empty(2)
@@ -371,8 +365,7 @@ def final_liftoff(n, dt, y, model, controls, work, t_lift, y_lift):
             finite = finite and math.isfinite(y_now[i])
         if not finite:  # the flight from the last liftoff found
             break
-        prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, (k + 1) * dt, r)
-        eom.contact_kinematics(y_now[:NQ], y_now[NQ:2 * NQ], r, model.p, kin)
+        _lowest_point((k + 1) * dt, y_now, model, r, kin)  # (for kin)
         was_in = in_ground
         in_ground = forces.update_anchors(kin, model.anchors, model.contact, f)
         if in_ground:
@@ -380,7 +373,7 @@ def final_liftoff(n, dt, y, model, controls, work, t_lift, y_lift):
             continue
         if was_in:  # left again within this step
             t_lift = liftoff_state(k, dt, y_prev, anchors_prev, y_now, model, controls, work,
-                                   y_lift)
+                                   stages, aux, y_lift)
         out_steps += 1
         if out_steps >= n_confirm:
             break
@@ -397,8 +390,12 @@ def takeoff_outputs(n, dt, hist_y, hist_anchor, model, controls, work, out):
     y = hist_y[n].copy()
     dy = np.zeros(y.shape[0])
     y_lift = np.empty(y.shape[0])
-    t_lift = takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, y_lift)
-    t_lift = final_liftoff(n, dt, y, model, controls, work, t_lift, y_lift)
+    aux = np.empty(N_AUX)
+    stages = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
+              np.zeros(N_STATE))
+    t_lift = takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, stages,
+                                  aux, y_lift)
+    t_lift = final_liftoff(n, dt, y, model, controls, work, stages, aux, t_lift, y_lift)
     out[_LIFTOFF:_LIFTOFF + 7] = np.nan  # no flight to extrapolate (final_liftoff)
     if math.isfinite(t_lift):
         rhs(t_lift, y_lift, dy, model, controls, work)
