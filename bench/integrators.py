@@ -30,17 +30,20 @@ def rhs_per_takeoff(result, scheme=None) -> int:
     of `scheme` (default the hybrid's; each holds coarse - 1 interpolated rows), tried and
     undone ones included (at most stages + 1 each), less one for each step whose first stage
     was computed already (the step after a coarse step, the RK4 step after an undone one).
-    The integration's only: the liftoff search after the takeoff (takeoff_outputs: 4 per
-    Newton sub-step, at most 8, 4 per step of the 2 ms confirmation, 2 more) costs either
-    scheme the same."""
+    The integration's, the RK4 steps of the 2 ms that confirm the takeoff included; the
+    liftoff search after it (takeoff_outputs: 4 per Newton sub-step, at most 8, 2 more) costs
+    either scheme the same."""
     from highjump.runtime.integrator import SCHEMES
+    from highjump.runtime.simulation import confirmation_steps
 
     scheme = scheme or SCHEMES["hybrid"]
     rows = len(result.histories["time_s"]) - 1
     inside = int(np.sum(result.histories.get("interpolated", np.zeros(0))))
     coarse = inside // (scheme.coarse - 1)
     undone = int(np.sum(result.histories.get("coarse_undone", np.zeros(0))))
-    return 4 * (rows - scheme.coarse * coarse) + scheme.stages * (coarse + undone)
+    dt = float(result.histories["time_s"][1])
+    return (4 * (rows - scheme.coarse * coarse + confirmation_steps(dt))
+            + scheme.stages * (coarse + undone))
 
 
 def accuracy(subject) -> dict:

@@ -38,7 +38,7 @@ def _torque_driven_samples(sim, controls):
     simulation._integrate steps it, keeping each step's first RK4 stage (udot at the step)."""
     result = sim.run(controls)
     assert result.ok, result.status
-    n_to = int(round(result.contact_time_s / sim.step_s))
+    n_to = len(result.histories["time_s"]) - 1  # the takeoff step
     m, h = sim.model, sim.step_s
     m.anchors[:] = np.nan
     y = sim.initial_state(controls)
@@ -95,7 +95,9 @@ def test_angle_driven_retraces_the_reference_model_of_the_shipped_trial():
     controls = sim.feasible_controls(load_activations(DATA / "reference_activations_main.toml"))
     torque, model, angle, body = _retrace(sim, controls)
     assert angle.ok, angle.status
-    assert angle.contact_time_s == pytest.approx(torque.contact_time_s, abs=1e-12)
+    # the same takeoff step, the liftoff inside it within 1/40 of a step (measured 0.8 us)
+    assert angle.takeoff_step == len(torque.histories["time_s"]) - 1
+    assert angle.contact_time_s == pytest.approx(torque.contact_time_s, abs=1e-5)
     np.testing.assert_allclose(angle.takeoff_com_velocity_m_s,
                                torque.takeoff_com_velocity_m_s, atol=5e-4)  # m/s
     assert angle.angular_momentum_kg_m2_s == pytest.approx(torque.angular_momentum_kg_m2_s,
@@ -114,7 +116,8 @@ def test_the_difference_is_integration_error():
         sim = Scenario(step_s=h).simulator()
         controls = sim.feasible_controls(load_activations(STARTING_GUESS_PATH))
         torque, _, angle, body = _retrace(sim, controls)
-        assert angle.contact_time_s == pytest.approx(torque.contact_time_s, abs=1e-12)
+        assert angle.takeoff_step == len(torque.histories["time_s"]) - 1
+        assert angle.contact_time_s == pytest.approx(torque.contact_time_s, abs=1e-5)
         miss.append(np.abs(angle.histories["angular_momentum_kg_m2_s"] + body[:, 4]).max())
     assert miss[0] < 0.1 and miss[1] < miss[0] / 4, miss
 

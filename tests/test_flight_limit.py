@@ -66,13 +66,14 @@ def _lower_point_height(model_arrays, t, y) -> float:
 
 
 def test_liftoff_is_where_the_foot_leaves_the_ground(opt4):
-    """The liftoff instant lies in the takeoff step and, at RK4 0.4 ms, within 0.05 ms (an
-    eighth of the step) of where a run at 0.025 ms has its lower foot point rise through the
-    ground (read off its rows)."""
+    """The contact ends at the liftoff instant: inside the last step of the histories and,
+    at RK4 0.4 ms, within 0.05 ms (an eighth of the step) of where a run at 0.025 ms has its
+    lower foot point rise through the ground (read off its rows)."""
     model, x = opt4
-    coarse = _simulator(model, 4e-4).run(x, keep_histories=False)
+    coarse = _simulator(model, 4e-4).run(x)
     fine = _simulator(model, 2.5e-5).run(x)
-    assert coarse.contact_time_s - 4e-4 < coarse.liftoff_time_s <= coarse.contact_time_s
+    end = coarse.histories["time_s"][-1]
+    assert end - 4e-4 < coarse.contact_time_s <= end
     arrays = model.simulator.model
     t, states = fine.histories["time_s"], fine.histories["state"]
     heights = np.array([_lower_point_height(arrays, tk, yk)
@@ -80,32 +81,30 @@ def test_liftoff_is_where_the_foot_leaves_the_ground(opt4):
     last_in = np.flatnonzero(heights < 0.0)[-1]
     h0, h1 = heights[last_in], heights[last_in + 1]
     crossing = t[last_in] + (t[last_in + 1] - t[last_in]) * h0 / (h0 - h1)
-    assert abs(coarse.liftoff_time_s - crossing) < 5e-5
-    assert abs(fine.liftoff_time_s - crossing) < 1e-6
+    assert abs(coarse.contact_time_s - crossing) < 5e-5
+    assert abs(fine.contact_time_s - crossing) < 1e-6
 
 
-def test_a_toe_that_touches_again_after_the_takeoff_step_moves_the_liftoff():
+def test_a_toe_that_touches_again_stays_on_the_ground():
     """The standard Opt 3 of session 19 ends with its toe rising at 5 cm/s, 10 um above the
-    ground, and touching again for 2 ms: at 0.4 ms the takeoff rule sees the touch (takeoff
-    at 179.2 ms), at 0.1 ms it fires at 176.5 ms. The flight starts at the last liftoff
-    (final_liftoff, 178.8 ms) at both steps: the ankle's extrapolation agrees within 1 deg
-    (from the takeoff step's liftoff: 134 against 698 deg at 0.1 ms), the contact time is
-    the takeoff rule's."""
+    ground, and touching again for 2 ms. Until session 20 the contact ended at the first rise
+    a step's end caught: 179.2 ms at 0.4 ms, 176.5 at 0.1 ms, and the ankle's extrapolation
+    from there was 134 against 698 deg. The foot leaves for good at 178.8 ms: the contact
+    time agrees within 0.1 ms at both steps (measured 178.81 / 178.86 / 178.85 ms at 0.4 /
+    0.1 / 0.05 ms) and so does the ankle's extrapolation (within 1 deg)."""
     folder = FIXTURE / "hover"
     model = MatchedModel(folder / "match_summary.json")
     x = load_activations(folder / "opt3_activations.toml")
     coarse = _simulator(model, 4e-4).run(x, keep_histories=False)
     fine = _simulator(model, 1e-4).run(x, keep_histories=False)
-    assert coarse.contact_time_s == pytest.approx(0.1792) and fine.contact_time_s < 0.177
-    assert fine.liftoff_time_s > fine.contact_time_s + 2e-3
-    assert abs(coarse.liftoff_time_s - fine.liftoff_time_s) < 1e-4
+    assert 0.1786 < coarse.contact_time_s < 0.1790
+    assert abs(coarse.contact_time_s - fine.contact_time_s) < 1e-4
     assert abs(coarse.ankle_flight_max_deg - fine.ankle_flight_max_deg) < 1.0
     assert fine.ankle_flight_max_deg < LIMITS_DEG["ankle"]
 
 
 def test_a_flight_that_cannot_be_extrapolated_is_penalised():
-    """NaN flight angles (no liftoff within 30 ms of the takeoff) count NO_FLIGHT_EXCESS_DEG
-    beyond each limit, not zero (max(0, NaN - limit) would be 0 in Python)."""
+    """NaN flight angles count NO_FLIGHT_EXCESS_DEG beyond each limit, not zero (max(0, NaN - limit) would be 0 in Python)."""
     nan = float("nan")
     _, lim = penalties_m(3, 20.0, 20.0, nan, 100.0)
     assert lim == pytest.approx(0.01 * NO_FLIGHT_EXCESS_DEG)

@@ -109,5 +109,6 @@ def test_the_shipped_force_limited_optima_stay_inside_the_vertical_range():
         assert doc["force_limit_bw"] == 7.9
         x = np.array([doc["parameters"][n] for n in ACTIVATION_PARAMETER_NAMES])
         out = model.outcome(x, min(kind, 3))
-        assert out.peak_height_m == pytest.approx(doc["peak_height_m"], abs=1e-9)
+        # (the contact ends at the liftoff since session 20: the heights moved by <= 26 um)
+        assert out.peak_height_m == pytest.approx(doc["peak_height_m"], abs=1e-4)
         assert out.peak_vertical_force_bw <= 8.0

@@ -1,6 +1,7 @@
 """Runs that start from a stored run's start (highjump.runtime.prefix_cache) equal full runs
 to the last bit, and do reuse what they may."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -125,7 +126,7 @@ def test_a_change_after_takeoff_is_the_stored_run(plain):
     again = _moved(late, "knee_flexor.rise_time_s", 0.02)
     before = sim.cache.steps_reused
     result = sim.run(again)
-    assert sim.cache.steps_reused - before == round(result.contact_time_s / sim.step_s)
+    assert sim.cache.steps_reused - before == math.ceil(result.contact_time_s / sim.step_s)
     _same(result, base)
     _same(result, plain.run(again))
     assert first.ok and base.ok

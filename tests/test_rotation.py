@@ -31,7 +31,9 @@ def test_ground_moments_account_for_the_change_of_angular_momentum(takeoff):
     scale = sum(abs(v) for v in s.sources_kg_m2_s.values())
     assert scale > 20.0 and abs(change) > 1.0  # a real takeoff, not a null case
     assert abs(s.residual_kg_m2_s) < 1e-4 * scale  # the angular-momentum theorem, to RK4 order
-    assert s.takeoff_kg_m2_s == pytest.approx(run.angular_momentum_kg_m2_s, abs=1e-9)
+    # the histories end up to a step after the liftoff the result is taken at: the same
+    # angular momentum but for the full step's error across the force's end (1e-4)
+    assert s.takeoff_kg_m2_s == pytest.approx(run.angular_momentum_kg_m2_s, abs=5e-4)
     assert s.vertical_kg_m2_s < 0.0 < s.horizontal_kg_m2_s  # foot ahead, braking below
     assert s.cumulative_kg_m2_s.shape == (len(s.time_s), len(TERMS))
     assert np.allclose(s.cumulative_kg_m2_s[-1], list(s.sources_kg_m2_s.values()),

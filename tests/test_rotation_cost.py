@@ -60,7 +60,8 @@ def test_sweep_writes_each_target_and_skips_done_ones(study):
     assert o.score_m == pytest.approx(high["objective_m"], abs=1e-12)
     assert high["objective_m"] >= high["start_objective_m"]  # the annealer keeps its start
     src = high["rotation_sources"]
-    assert src["takeoff_kg_m2_s"] == pytest.approx(o.angular_momentum_kg_m2_s, abs=1e-9)
+    # (from the histories, which end up to a step after the liftoff: test_rotation)
+    assert src["takeoff_kg_m2_s"] == pytest.approx(o.angular_momentum_kg_m2_s, abs=5e-4)
     out = results / "studies" / "rotation_cost"
     assert (out / "rotation_cost.png").stat().st_size > 10_000
     assert (out / "rotation_cost.csv").read_text().count("\n") == 3

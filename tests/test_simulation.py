@@ -53,12 +53,18 @@ def test_takeoff_is_toe_off_with_both_points_unloaded(run):
 
 
 def test_peak_height_from_takeoff_state(run):
+    """The result is taken at the liftoff, inside the last step; the histories' last row,
+    up to a step later, is in flight: the same parabola and, about the mass centre, the same
+    angular momentum (gravity has no moment there), to the error of the full step across the
+    contact force's end (measured 3e-5 of the angular momentum; the sub-step to the liftoff
+    ends there)."""
     result, cols = run
     vy = cols["com_vy_m_s"][-1]
     assert result.peak_height_m == pytest.approx(cols["com_y_m"][-1] + vy**2 / (2 * 9.81),
-                                                 rel=1e-12)
+                                                 abs=1e-6)
     assert result.angular_momentum_kg_m2_s == pytest.approx(
-        cols["angular_momentum_kg_m2_s"][-1], rel=1e-12)
+        cols["angular_momentum_kg_m2_s"][-1], rel=2e-4)
+    assert cols["time_s"][-2] < result.contact_time_s <= cols["time_s"][-1]
 
 
 def test_impulse_equals_change_of_momentum(sim, run):
@@ -147,12 +153,13 @@ def test_bad_athlete_file_is_a_clear_cli_error(tmp_path, capsys):
 
 
 def test_takeoff_is_the_first_step_with_the_foot_out_of_the_ground(run):
-    # no exception windows: the foot is loaded at every step but the last
+    # no exception windows: the foot is loaded at every step but the last, and the contact
+    # ends inside the last step
     result, cols = run
     total = np.asarray(cols["toe_fy_n"]) + np.asarray(cols["heel_fy_n"])
     assert result.ok and np.all(total[1:-1] > 0.0)
     assert total[-1] == 0.0
-    assert result.contact_time_s == pytest.approx(cols["time_s"][-1], abs=1e-12)
+    assert cols["time_s"][-2] < result.contact_time_s <= cols["time_s"][-1]
 
 
 def test_interrupted_optimisation_exits_cleanly_with_a_resume_hint(monkeypatch, capsys):

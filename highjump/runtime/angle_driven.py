@@ -25,12 +25,15 @@ from highjump.runtime.simulation import (
     DEFAULT_MAX_DEPTH_M,
     DEFAULT_MAX_TIME_S,
     DEFAULT_STEP_S,
+    LIFTOFF_ITERATIONS,
+    LIFTOFF_TOLERANCE_S,
     NO_TAKEOFF,
     NOT_FINITE,
     NOT_POSITIVE_DEFINITE,
     STATUS,
     TAKEOFF,
     TOO_DEEP,
+    confirmation_steps,
 )
 from highjump.runtime.touchdown import place_at_touchdown
 
@@ -63,11 +66,13 @@ def rhs(t, y, dy, p, contact, wobble, anchors, breaks, coefs, n_pieces, work):
 
 @njit(cache=True)
 def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, breaks, coefs,
-               n_pieces, max_depth, hist_y, hist_force):
+               n_pieces, max_depth, hist_y, hist_force, hist_anchor, n_confirm):
     """RK4 from t0 by dt (negative: backwards) for up to n_max steps. Returns (status, step of
-    takeoff or -1, last step). Takeoff as the torque-driven simulation's: after a step neither
-    foot point is in the ground and neither moves down. hist_force[n] = contact forces at
-    (t_n, y_n) (toe Fx, Fy, heel Fx, Fy)."""
+    takeoff or -1, last step). Takeoff as the torque-driven simulation's
+    (highjump.runtime.simulation._step_until_takeoff): the end of the first step after which
+    neither foot point is in the ground and neither moves down, once no point is back in the
+    ground for n_confirm steps after it. hist_force[n] = contact forces at (t_n, y_n) (toe
+    Fx, Fy, heel Fx, Fy); hist_anchor[n]: the contact anchors at the start of step n."""
     n_state = y.shape[0]
     work = (np.zeros((NQ, NQ)), np.zeros(NQ), np.zeros(breaks.shape[0] * 3),
             np.zeros(len(ad.INPUTS)), np.zeros(8))
@@ -75,10 +80,11 @@ def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, b
     tmp = np.zeros(n_state)
     f = np.empty(4)
     kin, r = work[4], work[2]
-    status, takeoff, n = NO_TAKEOFF, -1, 0
+    status, takeoff, candidate, n = NO_TAKEOFF, -1, -1, 0
     hist_y[0] = y
     while n < n_max:
         t = t0 + n * dt
+        hist_anchor[n, 0], hist_anchor[n, 1] = anchors[0], anchors[1]
         ok = rhs(t, y, k1, p, contact, wobble, anchors, breaks, coefs, n_pieces, work)
         hist_force[n] = work[3][_CONTACT_IN:_CONTACT_IN + 4]
         for i in range(n_state):
@@ -111,12 +117,20 @@ def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, b
             status = TOO_DEEP
             break
         in_ground = forces.update_anchors(kin, anchors, contact, f)
-        if takeoff < 0 and not in_ground and kin[3] >= 0.0 and kin[7] >= 0.0:
-            takeoff = n
-            status = TAKEOFF
-            if stop_at_takeoff:
-                break
+        if takeoff < 0:
+            if in_ground:
+                candidate = -1
+            elif candidate < 0 and kin[3] >= 0.0 and kin[7] >= 0.0:
+                candidate = n
+            if candidate >= 0 and n - candidate >= n_confirm:
+                takeoff = candidate
+                status = TAKEOFF
+                if stop_at_takeoff:
+                    break
+    if takeoff < 0 and candidate >= 0:  # out until the end
+        takeoff, status = candidate, TAKEOFF
     # the forces at the last state complete the histories
+    hist_anchor[n, 0], hist_anchor[n, 1] = anchors[0], anchors[1]
     rhs(t0 + n * dt, y, k1, p, contact, wobble, anchors, breaks, coefs, n_pieces, work)
     hist_force[n] = work[3][_CONTACT_IN:_CONTACT_IN + 4]
     return status, takeoff, n
@@ -210,22 +224,64 @@ class AngleDriven:
     def integrate(self, y0, t0: float, dt: float, n_steps: int, contact=None,
                   stop_at_takeoff: bool = True, anchors=None):
         """(status, takeoff step, histories) of a plain integration (contact=NO_CONTACT for
-        flight)."""
+        flight); the histories' "anchor" rows are the contact anchors at each step's start."""
         contact = self.contact if contact is None else contact
         anchors = np.full(2, np.nan) if anchors is None else anchors
         hist_y = np.zeros((n_steps + 1, 2 * NQ))
         hist_f = np.zeros((n_steps + 1, 4))
+        hist_a = np.zeros((n_steps + 1, 2))
         m = self.motion
         status, takeoff, n = _integrate(
             np.array(y0, dtype=np.float64), t0, dt, n_steps, stop_at_takeoff, self.p,
             contact, self.wobble, anchors, m.breaks, m.coefs, m.n_pieces, self.max_depth_m,
-            hist_y, hist_f)
-        return status, takeoff, self.histories(t0 + dt * np.arange(n + 1), hist_y[:n + 1],
-                                               hist_f[:n + 1])
+            hist_y, hist_f, hist_a, confirmation_steps(abs(dt)))
+        hist = self.histories(t0 + dt * np.arange(n + 1), hist_y[:n + 1], hist_f[:n + 1])
+        hist["anchor"] = hist_a[:n + 1]
+        return status, takeoff, hist
+
+    def _lowest_point(self, t: float, y) -> tuple[float, float]:
+        kin = np.zeros(8)
+        ad.contact_kinematics(y[:NQ], y[NQ:], self.motion.at(t), self.p, kin)
+        c = 0 if kin[1] <= kin[5] else 4
+        return kin[c + 1], kin[c + 3]
+
+    def liftoff(self, hist: dict, k: int) -> tuple[float, np.ndarray]:
+        """(instant, state) at which the foot left the ground for good before the takeoff
+        step k: in the last step before it that starts with a foot point in the ground, the
+        RK4 sub-step from that step's start whose end has the lower point at ground level (a
+        bracketed Newton iteration, as the torque-driven liftoff_state)."""
+        t, states = hist["time_s"], hist["state"]
+        j = k - 1
+        while j >= 0 and self._lowest_point(t[j], states[j])[0] >= 0.0:
+            j -= 1
+        if j < 0:
+            return float(t[k]), states[k].copy()
+        h = self.step_s
+        h0 = self._lowest_point(t[j], states[j])[0]
+        h1 = self._lowest_point(t[j + 1], states[j + 1])[0]
+        lo, hi, tau = 0.0, h, h * h0 / (h0 - h1)
+        y = states[j + 1].copy()
+        for _ in range(LIFTOFF_ITERATIONS):
+            if not lo < tau < hi:
+                tau = 0.5 * (lo + hi)
+            _, _, sub = self.integrate(states[j], float(t[j]), tau, 1, stop_at_takeoff=False,
+                                       anchors=hist["anchor"][j].copy())
+            y = sub["state"][-1]
+            height, rate = self._lowest_point(t[j] + tau, y)
+            if height < 0.0:
+                lo = tau
+            else:
+                hi = tau
+            step = -height / rate if rate > 0.0 else 0.5 * (lo + hi) - tau
+            if abs(step) < LIFTOFF_TOLERANCE_S:
+                break
+            tau += step
+        return float(t[j] + tau), y
 
     def run(self, y0=None, until_s: float | None = None) -> AngleDrivenResult:
         """Touchdown to takeoff; with `until_s` (s from touchdown) integrated on past takeoff
-        to that time, contact law still on (histories for sampling video frames)."""
+        to that time, contact law still on (histories for sampling video frames). The takeoff
+        values are at the liftoff (`liftoff`); the histories go to the takeoff step."""
         y0 = self.initial_state() if y0 is None else np.asarray(y0, dtype=np.float64)
         anchors = np.full(2, np.nan)
         kin = np.zeros(8)
@@ -237,22 +293,26 @@ class AngleDriven:
         if status != TAKEOFF:
             return AngleDrivenResult(False, STATUS[status],
                                      contact_time_s=float(hist["time_s"][-1]), histories=hist)
+        hist = {key: v[:k + 1] for key, v in hist.items()}
+        t_lift, y_lift = self.liftoff(hist, k)
+        at_lift = self.histories(np.array([t_lift]), y_lift[None, :], np.zeros((1, 4)))
         if until_s is not None and until_s > k * h:
             more, _, after = self.integrate(hist["state"][-1], k * h, h,
                                             int(math.ceil(until_s / h)) - k,
-                                            stop_at_takeoff=False, anchors=anchors)
+                                            stop_at_takeoff=False,
+                                            anchors=hist["anchor"][-1].copy())
             if more in (NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP):
                 return AngleDrivenResult(False, f"after takeoff: {STATUS[more]}",
-                                         contact_time_s=k * h, histories=hist)
+                                         contact_time_s=t_lift, histories=hist)
             hist = {key: np.concatenate([v, after[key][1:]]) for key, v in hist.items()}
-        vx, vy = hist["com_velocity_m_s"][k]
-        com = hist["com_m"][k]
+        vx, vy = at_lift["com_velocity_m_s"][0]
+        com = at_lift["com_m"][0]
         return AngleDrivenResult(
-            True, STATUS[TAKEOFF], contact_time_s=k * h,
+            True, STATUS[TAKEOFF], contact_time_s=t_lift,
             peak_height_m=float(com[1] + max(vy, 0.0) ** 2 / (2 * self.gravity)),
             takeoff_com_m=(float(com[0]), float(com[1])),
             takeoff_com_velocity_m_s=(float(vx), float(vy)),
-            angular_momentum_kg_m2_s=float(hist["angular_momentum_kg_m2_s"][k]),
+            angular_momentum_kg_m2_s=float(at_lift["angular_momentum_kg_m2_s"][0]),
             takeoff_step=k, histories=hist)
 
     def histories(self, t, states, ground_forces) -> dict:

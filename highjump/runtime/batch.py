@@ -24,6 +24,7 @@ from highjump.runtime.simulation import (
     Simulator,
     TakeoffResult,
     _integrate,
+    confirmation_steps,
     contact_peaks,
     copy_start,
     takeoff_outputs,
@@ -109,7 +110,8 @@ class BatchSimulator:
             sig = sim.signature(packed)
             for i in range(m):
                 stored, n0[i] = self.cache.best_start(X[i], Y0[i], sig, sim.step_s,
-                                                      sim._scheme_arrays[0])
+                                                      sim._scheme_arrays[0],
+                                                      confirmation_steps(sim.step_s))
                 if stored is not None:
                     copy_start(stored, n0[i], hist_y[i], hist_aux[i], hist_anchor[i],
                                hist_ctl[i])

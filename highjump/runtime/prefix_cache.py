@@ -122,6 +122,15 @@ def start_row(hist_ctl: np.ndarray, n: int, coarse: int, quiet_needed: float) ->
     return k
 
 
+def before_liftoff(hist_anchor: np.ndarray, n: int) -> int:
+    """The last row up to n whose step starts with a foot point in the ground (an anchor set):
+    from a row with the foot out, a takeoff the stored run saw pending (the foot left, not yet
+    out for the confirmation) would be missed by a run starting there."""
+    while n > 0 and np.isnan(hist_anchor[n, 0]) and np.isnan(hist_anchor[n, 1]):
+        n -= 1
+    return n
+
+
 def model_signature(packed, dt: float, max_depth: float) -> np.ndarray:
     """Everything besides the controls and the initial state that a run depends on."""
     parts = [packed.p, packed.gen.ravel(), packed.cc_damping, packed.contact,
@@ -145,11 +154,15 @@ class TrajectoryCache:
     def clear(self) -> None:
         self.runs.clear()
 
-    def best_start(self, controls, y0, signature, dt,
-                   scheme=None) -> tuple[StoredRun | None, int]:
+    def best_start(self, controls, y0, signature, dt, scheme=None,
+                   confirm: int = 0) -> tuple[StoredRun | None, int]:
         """(stored run, step to start from): the stored run sharing the longest start with
         `controls` (among those with the fewest differing parameters), or (None, 0).
-        `scheme`: the simulator's StepScheme.arrays()[0] (start_row)."""
+        `scheme`: the simulator's StepScheme.arrays()[0] (start_row). `confirm`: the steps a
+        run went on after its takeoff step to see the foot stay out
+        (simulation.confirmation_steps): a stored run is the new one only if their controls
+        agree through them too. Otherwise the new one starts at a step that begins with a
+        foot point in the ground (before_liftoff), where no takeoff is pending."""
         same = [r for r in self.runs if np.array_equal(r.y0, y0)
                 and np.array_equal(r.signature, signature)]
         if not same:
@@ -160,7 +173,8 @@ class TrajectoryCache:
         for run, k in zip(same, changed, strict=True):
             if k != fewest:
                 continue
-            n = first_changed_step(run.controls, controls, dt, run.n)
+            n = first_changed_step(run.controls, controls, dt, run.n + confirm)
+            n = run.n if n >= run.n + confirm else before_liftoff(run.hist_anchor, min(n, run.n))
             if run.hist_ctl is not None and scheme is not None:
                 n = start_row(run.hist_ctl, n, int(scheme[0]), float(scheme[1]))
             if n > best_n or best is None:

@@ -30,6 +30,14 @@ DEFAULT_MAX_TIME_S = 0.5
 DEFAULT_MAX_DEPTH_M = 0.06
 FLIGHT_WINDOW_S = 0.1
 REGIME_TORQUE_N_M = 1.0  # a generator carrying more is in the taut regime (_same_regime)
+# the foot has left for good once no point is back in the ground this long after it left (a
+# toe that rises a few um and touches again is still on the ground; _step_until_takeoff)
+LIFTOFF_CONFIRMATION_S = 0.002
+
+
+def confirmation_steps(dt: float) -> int:
+    """Steps a run goes on after the takeoff step to confirm it (the prefix cache's bound)."""
+    return int(math.ceil(LIFTOFF_CONFIRMATION_S / dt - 1e-9))
 
 TAKEOFF, NOT_FINITE, NOT_POSITIVE_DEFINITE, TOO_DEEP, NO_TAKEOFF, FREE_FOOT_DOWN = range(6)
 STATUS = {
@@ -118,16 +126,22 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     inside a coarse step hold the state interpolated linearly and the auxiliaries of its
     start, and are marked NaN in hist_ctl: no later run starts from them.
 
-    Takeoff is the end of the first step after which neither foot point is in the ground
-    (both at or above it) and neither is moving down: the foot has left the ground and is
-    moving away from it. A point still descending lands again (the forefoot in a slap, after
-    the heel has risen out of its pad: at steps of 0.2 ms and less that ended the session-4
-    quick match at 12 ms, at 0.4 ms the forefoot landed within the step). A foot that rises
-    has taken off, so a hop or a skate ends the takeoff. A point in the ground whose pad
-    recovers slower than it rises carries no force for a moment without leaving
-    (depth-proportional damping); the audit reports such gaps, airborne ones included.
-    The free foot has no ground contact: a run whose free toe or heel reaches the ground
-    stops (FREE_FOOT_DOWN), so no result swings it through the floor.
+    Takeoff is the foot leaving the ground for good: the returned step is the end of the
+    first step after which neither foot point is in the ground (both at or above it) and
+    neither is moving down, provided no point is back in the ground for LIFTOFF_CONFIRMATION_S
+    after it (the loop steps on that long; a point that lands again continues the contact,
+    and the next such step is the candidate). A point still descending lands again (the
+    forefoot in a slap, after the heel has risen out of its pad). A toe that rises a few um at
+    a few cm/s and touches again 1-2 ms later is still on the ground: ending the contact at
+    the first rise made the contact time depend on whether a step's end caught that rise
+    (session 19: the standard Opt 3 ended at 179.2 ms at 0.4 ms and at 176.5 at 0.1 ms; it
+    leaves for good at 178.8 at both). The instant inside the step is found afterwards
+    (takeoff_outputs). A foot that rises and stays out has taken off, so a hop or a skate
+    ends the takeoff. A point in the ground whose pad recovers slower than it rises carries
+    no force for a moment without leaving (depth-proportional damping); the audit reports
+    such gaps, airborne ones included. The free foot has no ground contact: a run whose free
+    toe or heel reaches the ground stops (FREE_FOOT_DOWN), so no result swings it through
+    the floor.
     """
     contact, anchors = model.contact, model.anchors
     r, kin = work[2], work[4]
@@ -138,6 +152,8 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     coarse, quiet_needed, force_change = int(scheme[0]), scheme[1], scheme[2]
     quiet, fy_last = hist_ctl[n0, 0], hist_ctl[n0, 1]
     max_steps = hist_y.shape[0] - 1
+    n_confirm = int(math.ceil(LIFTOFF_CONFIRMATION_S / dt - 1e-9))
+    candidate = -1  # the step the foot left at, while it has not yet stayed out n_confirm
     n = n0
     known = False  # stages[0] and hist_aux[n] hold the right-hand side at (t, y) already
     while n < max_steps:
@@ -147,7 +163,7 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
         hist_anchor[n, 1] = anchors[1]
         hist_ctl[n, 0] = quiet
         hist_ctl[n, 1] = fy_last
-        if coarse > 1 and quiet >= quiet_needed and n + coarse <= max_steps:
+        if coarse > 1 and candidate < 0 and quiet >= quiet_needed and n + coarse <= max_steps:
             y_start[:] = y
             before[0], before[1] = anchors[0], anchors[1]
             accept = rkc_step(t, y, coarse * dt, coef, model, controls, work, stages,
@@ -195,9 +211,13 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
             return status, n + 1
         before[0], before[1] = anchors[0], anchors[1]
         in_ground = forces.update_anchors(kin, anchors, contact, f)
-        if not in_ground and kin[3] >= 0.0 and kin[7] >= 0.0:  # out and moving away
-            hist_ctl[n + 1, 0], hist_ctl[n + 1, 1] = 0.0, f[1] + f[3]
-            return TAKEOFF, n + 1
+        if in_ground:
+            candidate = -1
+        elif candidate < 0:
+            if kin[3] >= 0.0 and kin[7] >= 0.0:  # out and moving away
+                candidate = n + 1
+        if candidate >= 0 and n + 1 - candidate >= n_confirm:  # stayed out
+            return TAKEOFF, candidate
         if coarse > 1:  # the hybrid's count of quiet steps (RK4 alone needs none)
             fy = f[1] + f[3]
             eventful = _anchors_changed(before, anchors) or (
@@ -208,6 +228,8 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
                 quiet += 1.0
             fy_last = fy
         n += 1
+    if candidate >= 0:  # out until the time limit
+        return TAKEOFF, candidate
     return NO_TAKEOFF, max_steps
 
 
@@ -215,16 +237,15 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
 class TakeoffResult:
     ok: bool
     status: str
-    contact_time_s: float = math.nan
+    contact_time_s: float = math.nan  # touchdown to the liftoff (takeoff_step_liftoff)
     peak_height_m: float = math.nan
     takeoff_com_m: tuple = (math.nan, math.nan)
     takeoff_com_velocity_m_s: tuple = (math.nan, math.nan)
     angular_momentum_kg_m2_s: float = math.nan  # forward somersault component, -H_z
     knee_takeoff_deg: float = math.nan
     ankle_takeoff_deg: float = math.nan
-    knee_flight_max_deg: float = math.nan  # from the liftoff instant (liftoff_state)
+    knee_flight_max_deg: float = math.nan  # extrapolated from the liftoff
     ankle_flight_max_deg: float = math.nan
-    liftoff_time_s: float = math.nan  # where the flight extrapolation starts (final_liftoff)
     # largest total ground force over the contact (N): vertical, and horizontal magnitude
     peak_vertical_force_n: float = math.nan
     peak_horizontal_force_n: float = math.nan
@@ -259,18 +280,14 @@ def contact_peaks(hist_aux, n, out):
     out[1] = fx_max
 
 
-# takeoff_outputs' row: BODY_OUTPUTS; knee and ankle (angle, rate, acceleration; rad) at the
-# takeoff state; the liftoff instant (s) and knee and ankle there (liftoff_state)
+# takeoff_outputs' row: BODY_OUTPUTS, knee and ankle (angle, rate, acceleration; rad), all at
+# the liftoff; the liftoff instant (s)
 _N_BODY = len(eom.BODY_OUTPUTS)
 _KNEE, _ANKLE = eom.COORDINATES.index("theta_knee"), eom.COORDINATES.index("theta_ankle")
 _LIFTOFF = _N_BODY + 6
-N_TAKEOFF_OUTPUTS = _N_BODY + 13
+N_TAKEOFF_OUTPUTS = _N_BODY + 7
 LIFTOFF_TOLERANCE_S = 1e-9
 LIFTOFF_ITERATIONS = 8
-# the flight extrapolation's liftoff: the last one before the foot stays out this long
-# (a toe that rises a few um and touches again is still on the ground; final_liftoff)
-LIFTOFF_CONFIRMATION_S = 0.002
-LIFTOFF_SEARCH_S = 0.030
 
 
 @njit(cache=True)
@@ -338,55 +355,11 @@ def takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, stag
     return n * dt
 
 
-@njit(cache=True)
-def final_liftoff(n, dt, y, model, controls, work, stages, aux, t_lift, y_lift):
-    """The last liftoff before the foot has stayed out of the ground for
-    LIFTOFF_CONFIRMATION_S, from the takeoff state y at step n and the takeoff step's
-    liftoff (t_lift, y_lift, replaced by a later one); returns its instant, NaN if the foot
-    is in the ground LIFTOFF_SEARCH_S after the takeoff (no flight). Steps on from the
-    takeoff with the same law: a toe the takeoff rule let go while rising at a few cm/s,
-    which touches down again 0.5-1 ms later, leaves for good after that, and the flight
-    starts there at every step (session 19: at 0.4 ms the rule saw the touch, at 0.1 ms it
-    did not, and the ankle's extrapolation was 134 against 698 deg). The takeoff itself
-    (contact time, takeoff state) is not moved."""
-    r, kin = work[2], work[4]
-    f = np.empty(4)
-    saved = model.anchors.copy()
-    y_now, y_prev = y.copy(), np.empty(y.shape[0])
-    anchors_prev = np.empty(2)
-    n_confirm = int(math.ceil(LIFTOFF_CONFIRMATION_S / dt - 1e-9))
-    n_max = int(math.ceil(LIFTOFF_SEARCH_S / dt - 1e-9))
-    out_steps, in_ground = 0, False
-    for k in range(n, n + n_max):
-        y_prev[:] = y_now
-        anchors_prev[:] = model.anchors
-        finite = rk4_step(k * dt, y_now, dt, model, controls, work, stages, aux)
-        for i in range(y_now.shape[0]):
-            finite = finite and math.isfinite(y_now[i])
-        if not finite:  # the flight from the last liftoff found
-            break
-        _lowest_point((k + 1) * dt, y_now, model, r, kin)  # (for kin)
-        was_in = in_ground
-        in_ground = forces.update_anchors(kin, model.anchors, model.contact, f)
-        if in_ground:
-            out_steps = 0
-            continue
-        if was_in:  # left again within this step
-            t_lift = liftoff_state(k, dt, y_prev, anchors_prev, y_now, model, controls, work,
-                                   stages, aux, y_lift)
-        out_steps += 1
-        if out_steps >= n_confirm:
-            break
-    model.anchors[:] = saved
-    return np.nan if in_ground else t_lift
-
-
 @njit(cache=True, nogil=True)
 def takeoff_outputs(n, dt, hist_y, hist_anchor, model, controls, work, out):
-    """What a takeoff result needs at the takeoff state (step n of hist_y) and at the liftoff
-    the flight extrapolation starts from (takeoff_step_liftoff, final_liftoff), into `out`;
-    rhs's auxiliaries at the takeoff state are left in work[-1]."""
-    t = n * dt
+    """What a takeoff result needs at the liftoff (takeoff_step_liftoff: the instant inside
+    the step before the takeoff step n at which the foot left the ground for good), into
+    `out`; rhs's auxiliaries at step n's state are left in work[-1] (its history row)."""
     y = hist_y[n].copy()
     dy = np.zeros(y.shape[0])
     y_lift = np.empty(y.shape[0])
@@ -395,45 +368,35 @@ def takeoff_outputs(n, dt, hist_y, hist_anchor, model, controls, work, out):
               np.zeros(N_STATE))
     t_lift = takeoff_step_liftoff(n, dt, hist_y, hist_anchor, model, controls, work, stages,
                                   aux, y_lift)
-    t_lift = final_liftoff(n, dt, y, model, controls, work, stages, aux, t_lift, y_lift)
-    out[_LIFTOFF:_LIFTOFF + 7] = np.nan  # no flight to extrapolate (final_liftoff)
-    if math.isfinite(t_lift):
-        rhs(t_lift, y_lift, dy, model, controls, work)
-        out[_LIFTOFF] = t_lift
-        for k, j in enumerate((_KNEE, _ANKLE)):
-            out[_LIFTOFF + 1 + 3 * k] = y_lift[j]
-            out[_LIFTOFF + 2 + 3 * k] = y_lift[NQ + j]
-            out[_LIFTOFF + 3 + 3 * k] = dy[NQ + j]
-    rhs(t, y, dy, model, controls, work)
+    rhs(t_lift, y_lift, dy, model, controls, work)
     body = np.zeros(_N_BODY)
-    eom.body_outputs(y[:NQ], y[NQ:2 * NQ], work[2], model.p, body)  # rhs left r at t
+    eom.body_outputs(y_lift[:NQ], y_lift[NQ:2 * NQ], work[2], model.p, body)  # r at t_lift
     out[:_N_BODY] = body
+    out[_LIFTOFF] = t_lift
     for k, j in enumerate((_KNEE, _ANKLE)):
-        out[_N_BODY + 3 * k] = y[j]
-        out[_N_BODY + 3 * k + 1] = y[NQ + j]
+        out[_N_BODY + 3 * k] = y_lift[j]
+        out[_N_BODY + 3 * k + 1] = y_lift[NQ + j]
         out[_N_BODY + 3 * k + 2] = dy[NQ + j]
+    rhs(n * dt, y, dy, model, controls, work)
 
 
 def takeoff_result(t_end, row, g, histories=None, peaks=(math.nan, math.nan)) -> TakeoffResult:
-    """The result of a takeoff at `t_end` from its `takeoff_outputs` row; `peaks` from
-    `contact_peaks`."""
+    """The result of a takeoff from its `takeoff_outputs` row (t_end: the takeoff step's end,
+    unused: the contact ends at the liftoff in the row); `peaks` from `contact_peaks`."""
     com_x, com_y, vx, vy, h_z = row[:5]
+    # the flight's extrapolation starts where the foot left for good: the foot's angular
+    # acceleration changes by about 1e6 rad/s^3 there
     knee, ankle = tuple(row[_N_BODY:_N_BODY + 3]), tuple(row[_N_BODY + 3:_N_BODY + 6])
-    # the flight's extrapolation starts where the foot left for good (liftoff_state,
-    # final_liftoff): the foot's angular acceleration changes by about 1e6 rad/s^3 there
-    knee_lift = tuple(row[_LIFTOFF + 1:_LIFTOFF + 4])
-    ankle_lift = tuple(row[_LIFTOFF + 4:_LIFTOFF + 7])
     return TakeoffResult(
-        ok=True, status=STATUS[TAKEOFF], contact_time_s=t_end,
+        ok=True, status=STATUS[TAKEOFF], contact_time_s=float(row[_LIFTOFF]),
         peak_height_m=float(com_y + max(vy, 0.0) ** 2 / (2 * g)),
         takeoff_com_m=(float(com_x), float(com_y)),
         takeoff_com_velocity_m_s=(float(vx), float(vy)),
         angular_momentum_kg_m2_s=float(-h_z),
         knee_takeoff_deg=math.degrees(knee[0]),
         ankle_takeoff_deg=math.degrees(ankle[0]),
-        knee_flight_max_deg=math.degrees(flight_extrapolated_max(*knee_lift)),
-        ankle_flight_max_deg=math.degrees(flight_extrapolated_max(*ankle_lift)),
-        liftoff_time_s=float(row[_LIFTOFF]),
+        knee_flight_max_deg=math.degrees(flight_extrapolated_max(*knee)),
+        ankle_flight_max_deg=math.degrees(flight_extrapolated_max(*ankle)),
         peak_vertical_force_n=float(peaks[0]), peak_horizontal_force_n=float(peaks[1]),
         histories=histories or {})
 
@@ -553,7 +516,8 @@ class Simulator:
         if self.cache is not None:
             sig = self.signature(packed)
             stored, n0 = self.cache.best_start(controls, y0, sig, self.step_s,
-                                               self._scheme_arrays[0])
+                                               self._scheme_arrays[0],
+                                               confirmation_steps(self.step_s))
             if stored is not None:
                 copy_start(stored, n0, self.hist_y, self.hist_aux, self.hist_anchor,
                            self.hist_ctl)

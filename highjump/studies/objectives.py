@@ -37,8 +37,8 @@ AM_TOLERANCE_PCT = 10.0
 AM_PENALTY_M_PER_PCT = 0.05
 LIMIT_PENALTY_M_PER_DEG = 0.01
 LIMITS_DEG = {"knee": 180.0, "ankle": 160.0}
-# a flight angle that cannot be extrapolated (NaN: the foot back in the ground 30 ms after the
-# takeoff, highjump.runtime.simulation.final_liftoff) counts as this far beyond its limit
+# a flight angle that cannot be extrapolated (NaN, a takeoff without a finite state) counts
+# as this far beyond its limit: max(0, NaN - limit) would be 0
 NO_FLIGHT_EXCESS_DEG = 180.0
 PERTURBATION_S = 0.005
 FORCE_PENALTY_M_PER_BW = 0.05
