@@ -104,7 +104,8 @@ def test_a_toe_that_touches_again_stays_on_the_ground():
 
 
 def test_a_flight_that_cannot_be_extrapolated_is_penalised():
-    """NaN flight angles count NO_FLIGHT_EXCESS_DEG beyond each limit, not zero (max(0, NaN - limit) would be 0 in Python)."""
+    """NaN flight angles count NO_FLIGHT_EXCESS_DEG beyond each limit, not zero
+    (max(0, NaN - limit) would be 0 in Python)."""
     nan = float("nan")
     _, lim = penalties_m(3, 20.0, 20.0, nan, 100.0)
     assert lim == pytest.approx(0.01 * NO_FLIGHT_EXCESS_DEG)
