@@ -226,3 +226,77 @@ def test_remembered_starts_follow_ramps_that_begin_before_touchdown(plain):
         assert np.array_equal(y0, sim.initial_state(expected))
         _same(sim.run(controls), plain.run(controls))
     assert not np.array_equal(sim.start(x)[1], sim.start(early)[1])
+
+
+@pytest.mark.parametrize("step_s", [4e-4, 1e-4])
+def test_a_change_near_a_toe_that_touches_again_equals_a_full_run(step_s):
+    """The standard Opt 3 of session 19 (fixture): its toe rises 10 um, touches again for 2 ms
+    and leaves for good at 178.8 ms (at 0.1 ms a step's end sees the foot out and rising at
+    176.5 ms, a takeoff pending until the toe touches again). Changes of the ramps that end the contact (fall starts and
+    onsets moved by 0.2-3 ms around 160-180 ms) start from stored runs; each result equals
+    a full run to the last bit, histories included, serially and in a batch, and the
+    contact ends where the full run's does."""
+    folder = Path(__file__).parent / "fixtures" / "flight_limit" / "hover"
+    hover = MatchedModel(folder / "match_summary.json")
+    from highjump.physics.activation import load_activations
+
+    x = load_activations(folder / "opt3_activations.toml")
+    s = hover.simulator
+    cached = Simulator(s.model, s.touchdown, step_s=step_s, athlete=s.athlete)
+    full = Simulator(s.model, s.touchdown, step_s=step_s, athlete=s.athlete, reuse=False)
+    batch = BatchSimulator(cached, threads=1)
+    assert 0.1786 < full.run(x).contact_time_s < 0.1790  # the touch again, then liftoff
+    cached.run(x)
+    moves = []
+    for name in ACTIVATION_PARAMETER_NAMES:
+        if not name.endswith(("fall_start_s", "onset_s")):
+            continue
+        i = parameter_index(name)
+        if not 0.15 < x[i] < 0.185:
+            continue
+        for by in (-0.003, -0.0002, 0.0002, 0.003):
+            moves.append(np.clip(_moved(x, name, by), LOWER_BOUNDS, UPPER_BOUNDS))
+    assert len(moves) >= 8
+    reused_before = cached.cache.steps_reused
+    for y in moves:
+        _same(cached.run(y), full.run(y))
+    assert cached.cache.steps_reused > reused_before  # the starts were reused
+    for a, y in zip(batch.run_many(np.array(moves)), moves, strict=True):
+        b = full.run(y, keep_histories=False)
+        assert a.summary() == b.summary()
+
+
+def test_a_run_starts_before_a_pending_takeoff():
+    """A takeoff is confirmed 2 ms after the foot leaves (simulation.confirmation_steps): a
+    stored run is the new one only if their controls agree through those steps, and a run
+    that differs there starts at the last step that begins with a foot point in the ground
+    (the loop's pending takeoff is not stored)."""
+    from highjump.runtime.prefix_cache import before_liftoff
+    from highjump.runtime.simulation import confirmation_steps
+
+    nan = np.nan
+    anchors = np.array([[nan, 0.0], [0.2, 0.0], [0.2, nan], [nan, nan], [nan, nan]])
+    assert before_liftoff(anchors, 4) == 2 and before_liftoff(anchors, 1) == 1
+    assert before_liftoff(np.full((3, 2), nan), 2) == 0
+    assert confirmation_steps(4e-4) == 5 and confirmation_steps(1e-4) == 20
+
+    matched = MatchedModel(QUICK / "match_summary.json").simulator
+    sim = Simulator(matched.model, matched.touchdown, step_s=matched.step_s)
+    sig = sim.signature(matched.model.packed())
+    x = _x("match")
+    late = x.copy()
+    for g in ("hip_flexor", "knee_flexor", "ankle_flexor", "shoulder_flexor"):
+        late[parameter_index(f"{g}.onset_s")] = 0.29  # all after the 0.18 s contact
+    stored = sim.run(late)
+    n = len(stored.histories["time_s"]) - 1
+    inside = late.copy()  # a ramp that starts 1 ms after the takeoff step: in the window
+    inside[parameter_index("knee_flexor.onset_s")] = (n + 2.5) * sim.step_s
+    y0, confirm = stored.histories["state"][0], confirmation_steps(sim.step_s)
+    run, n0 = sim.cache.best_start(inside, y0, sig, sim.step_s, sim._scheme_arrays[0], confirm)
+    assert run is not None and n0 < n
+    assert not np.all(np.isnan(run.hist_anchor[n0]))  # a foot point in the ground there
+    after = late.copy()  # after the window: the stored run itself
+    after[parameter_index("knee_flexor.onset_s")] = (n + 6.5) * sim.step_s
+    _, n_after = sim.cache.best_start(after, y0, sig, sim.step_s, sim._scheme_arrays[0],
+                                      confirm)
+    assert n_after == n
