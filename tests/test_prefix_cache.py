@@ -228,24 +228,28 @@ def test_remembered_starts_follow_ramps_that_begin_before_touchdown(plain):
     assert not np.array_equal(sim.start(x)[1], sim.start(early)[1])
 
 
-@pytest.mark.parametrize("step_s", [4e-4, 1e-4])
-def test_a_change_near_a_toe_that_touches_again_equals_a_full_run(step_s):
+@pytest.mark.parametrize("step_s, integrator", [(4e-4, "rk4"), (1e-4, "rk4"),
+                                                (1e-4, "hybrid")])
+def test_a_change_near_a_toe_that_touches_again_equals_a_full_run(step_s, integrator):
     """The standard Opt 3 of session 19 (fixture): its toe rises 10 um, touches again for 2 ms
     and leaves for good at 178.8 ms (at 0.1 ms a step's end sees the foot out and rising at
     176.5 ms, a takeoff pending until the toe touches again). Changes of the ramps that end the contact (fall starts and
-    onsets moved by 0.2-3 ms around 160-180 ms) start from stored runs; each result equals
-    a full run to the last bit, histories included, serially and in a batch, and the
-    contact ends where the full run's does."""
+    onsets moved by 0.2-3 ms around 160-180 ms, and late onsets brought to 177.3-177.5 ms,
+    just after the toe touches again) start from stored runs; each result equals a full run
+    to the last bit, histories included (the hybrid's marks of undone coarse steps: none is
+    tried while a takeoff is pending), serially and in a batch."""
     folder = Path(__file__).parent / "fixtures" / "flight_limit" / "hover"
     hover = MatchedModel(folder / "match_summary.json")
     from highjump.physics.activation import load_activations
 
     x = load_activations(folder / "opt3_activations.toml")
     s = hover.simulator
-    cached = Simulator(s.model, s.touchdown, step_s=step_s, athlete=s.athlete)
-    full = Simulator(s.model, s.touchdown, step_s=step_s, athlete=s.athlete, reuse=False)
+    cached = Simulator(s.model, s.touchdown, step_s=step_s, athlete=s.athlete,
+                       integrator=integrator)
+    full = Simulator(s.model, s.touchdown, step_s=step_s, athlete=s.athlete, reuse=False,
+                     integrator=integrator)
     batch = BatchSimulator(cached, threads=1)
-    assert 0.1786 < full.run(x).contact_time_s < 0.1790  # the touch again, then liftoff
+    assert 0.1785 < full.run(x).contact_time_s < 0.1791  # the touch again, then liftoff
     cached.run(x)
     moves = []
     for name in ACTIVATION_PARAMETER_NAMES:
@@ -256,6 +260,10 @@ def test_a_change_near_a_toe_that_touches_again_equals_a_full_run(step_s):
             continue
         for by in (-0.003, -0.0002, 0.0002, 0.003):
             moves.append(np.clip(_moved(x, name, by), LOWER_BOUNDS, UPPER_BOUNDS))
+    for t in (0.17733, 0.17743, 0.17753):
+        y = x.copy()
+        y[parameter_index("free_hip_extensor.onset_s")] = t
+        moves.append(y)
     assert len(moves) >= 8
     reused_before = cached.cache.steps_reused
     for y in moves:

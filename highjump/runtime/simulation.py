@@ -222,13 +222,17 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
             fy = f[1] + f[3]
             eventful = _anchors_changed(before, anchors) or (
                 n > 0 and not _same_regime(hist_aux[n - 1], hist_aux[n]))
-            if eventful or not abs(fy - fy_last) <= force_change:
+            # (no quiet count while a takeoff is pending: no coarse step is tried then, and
+            # rows at quiet_needed mark an attempt for the histories and the prefix cache)
+            if eventful or candidate >= 0 or not abs(fy - fy_last) <= force_change:
                 quiet = 0.0
             else:
                 quiet += 1.0
             fy_last = fy
         n += 1
     if candidate >= 0:  # out until the time limit
+        if candidate == max_steps:  # (its row's scheme state, written at the loop's top)
+            hist_ctl[candidate, 0], hist_ctl[candidate, 1] = quiet, fy_last
         return TAKEOFF, candidate
     return NO_TAKEOFF, max_steps
 
