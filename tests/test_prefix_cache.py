@@ -233,11 +233,11 @@ def test_remembered_starts_follow_ramps_that_begin_before_touchdown(plain):
 def test_a_change_near_a_toe_that_touches_again_equals_a_full_run(step_s, integrator):
     """The standard Opt 3 of session 19 (fixture): its toe rises 10 um, touches again for 2 ms
     and leaves for good at 178.8 ms (at 0.1 ms a step's end sees the foot out and rising at
-    176.5 ms, a takeoff pending until the toe touches again). Changes of the ramps that end the contact (fall starts and
-    onsets moved by 0.2-3 ms around 160-180 ms, and late onsets brought to 177.3-177.5 ms,
-    just after the toe touches again) start from stored runs; each result equals a full run
-    to the last bit, histories included (the hybrid's marks of undone coarse steps: none is
-    tried while a takeoff is pending), serially and in a batch."""
+    176.5 ms, a takeoff pending until the toe touches again). Changes of the ramps that end
+    the contact (fall starts and onsets moved by 0.2-3 ms around 160-180 ms, and late onsets
+    brought to 177.3-177.5 ms, just after the toe touches again) start from stored runs;
+    each result equals a full run to the last bit, histories included (the hybrid's marks of
+    undone coarse steps: none is tried while a takeoff is pending), serially and in a batch."""
     folder = Path(__file__).parent / "fixtures" / "flight_limit" / "hover"
     hover = MatchedModel(folder / "match_summary.json")
     from highjump.physics.activation import load_activations
