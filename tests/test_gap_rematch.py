@@ -70,11 +70,23 @@ def test_fitting_noise_raises_thresholds_leaving_each_case_out():
                                                       held={"a": -1.0})]
     assert gr.fitting_noise_gains(rows) == {"a": 30.0, "b": 4.0}
     assert gr.fitting_noise_gains(rows, skip=0) == {"a": 8.0, "b": 3.0}
-    picked = [r["attributed"] for r in gr.rescore(rows)]
-    # row 0: its own 30 is left out, the other no-effect case raises a to 16 only: a false
-    # alarm stays; row 1: a's threshold 2 x 30 = 60; row 2: a at 15 < 60, b at 25 > 10;
-    # row 3: a fails the held-out test
+    picked = [r["attributed"] for r in gr.rescore(rows, pooled=False)]
+    # per candidate: row 0: its own 30 is left out, the other no-effect case raises a to 16
+    # only: a false alarm stays; row 1: a's threshold 2 x 30 = 60; row 2: a at 15 < 60, b at
+    # 25 > 10; row 3: a fails the held-out test
     assert picked == [["a"], [], ["b"], []]
+    # pooled: every threshold raised by the largest gain of any candidate (row 2: 2 x 30)
+    assert [r["attributed"] for r in gr.rescore(rows)] == [["a"], [], [], []]
+
+
+def test_the_pooled_rule_is_chosen_on_the_calibration_set_alone():
+    """Two no-effect cases whose fitting error favours different candidates: each left out
+    in turn, per-candidate thresholds (the other case's gain for that candidate: 2 x 1)
+    alarm on both, pooled ones (2 x 30) on neither."""
+    rows = [_row([], {"a": 30.0, "b": 1.0}), _row([], {"a": 1.0, "b": 30.0}),
+            _row(["a"], {"a": 99.0, "b": 1.0})]
+    assert gr.leave_one_out_false_alarms(rows, pooled=False) == (2, 2)
+    assert gr.leave_one_out_false_alarms(rows, pooled=True) == (0, 2)
 
 
 def test_fitting_noise_file_errors_name_the_file(tmp_path):
@@ -102,15 +114,17 @@ def test_nonlinear_rows_pick_show_and_raise_thresholds_leaving_each_case_out():
     plain = gr.nonlinear_rows(rows)
     assert [r["attributed"] for r in plain] == [["a"], [], ["b"], ["b"]]
     assert [r["showable"] for r in plain] == [False, False, True, True]
-    raised = gr.nonlinear_rows(rows, fitting_noise=True)
-    # row 0: a's threshold max(10, 2 x 8) = 16 < 30 stays a false alarm; row 1: 2 x 30 = 60;
-    # row 2: a 15 < 60, b 25 > max(10, 2 x 4); row 3: a fails a trial, b 12 > 10
+    assert [r["attributed"] for r in gr.nonlinear_rows(rows, fitting_noise=True)] == [
+        ["a"], [], [], []]  # pooled: 2 x 30 for every candidate but in row 0 (2 x 8)
+    raised = gr.nonlinear_rows(rows, fitting_noise=True, pooled=False)
+    # per candidate: row 0: a's threshold max(10, 2 x 8) = 16 < 30 stays a false alarm;
+    # row 1: 2 x 30 = 60; row 2: a 15 < 60, b 25 > max(10, 2 x 4); row 3: a fails a trial, b 12 > 10
     assert [r["attributed"] for r in raised] == [["a"], [], ["b"], ["b"]]
     assert raised[2]["showable"] and raised[2]["truth_gain"] == 25.0
     assert raised[2]["top"] == ["b", "a"]  # ranked by gain over the raised thresholds
     # a no-effect case whose gain for b is large lifts b's threshold above row 3's 12
     rows.append(_nl_row([], {"a": 1.0, "b": 9.0}))
-    assert gr.nonlinear_rows(rows, fitting_noise=True)[3]["attributed"] == []
+    assert gr.nonlinear_rows(rows, fitting_noise=True, pooled=False)[3]["attributed"] == []
     assert gr.nonlinear_rows(rows)[3]["attributed"] == ["b"]
 
 
@@ -143,15 +157,17 @@ def _stored_row(truth, candidates, null_misfit=100.0):
 
 def test_calibration_thresholds_shares_and_the_confusion_table():
     """Thresholds raised by the calibration's no-effect gains (factor 2: a gain of 12 on a
-    calibration case lifts a 10 threshold to 24), the pick's share of the null gap, and
-    the confusion table by effect name."""
+    calibration case lifts a 10 threshold to 24; per candidate, b's only to 10), the pick's
+    share of the null gap, and the confusion table by effect name."""
     calibration = [_stored_row([], {"a:low": (12.0, 10.0), "b": (1.0, 10.0)}),
                    _stored_row([], {"a:low": (3.0, 10.0), "b": (4.0, 10.0)})]
     rows = [_stored_row([], {"a:low": (20.0, 10.0), "b": (5.0, 10.0)}),      # 20 < 24: nothing
             _stored_row(["b"], {"a:low": (30.0, 10.0), "b": (60.0, 10.0)}),  # b: 60 / 10 > 30 / 24
             _stored_row(["a:low"], {"a:low": (50.0, 10.0), "b": (40.0, 10.0)}, null_misfit=80.0)]
     rows[1]["gap_share_true"], rows[2]["gap_share_true"] = 0.6, 50.0 / 80.0
-    out = gr.rescore_with_calibration(rows, gr.fitting_noise_gains(calibration))
+    pooled = gr.rescore_with_calibration(rows, gr.fitting_noise_gains(calibration))
+    assert [r["attributed"] for r in pooled] == [[], ["b"], ["a:low"]]  # all at 2 x 12
+    out = gr.rescore_with_calibration(rows, gr.fitting_noise_gains(calibration), pooled=False)
     assert [r["attributed"] for r in out] == [[], ["b"], ["b"]]  # 40 / 10 beats 50 / 24
     assert out[1]["gap_share_chosen"] == 0.6 and out[2]["gap_share_chosen"] == 0.5
     s = gr.score(out)

@@ -256,10 +256,17 @@ def thresholds_from(worst: dict[str, float], factor: float = THRESHOLD_FACTOR) -
     return {n: max(factor * max(w, floor), MIN_GAIN) for n, w in worst.items()}
 
 
-def raised_thresholds(thresholds: dict, fitting: dict,
-                      factor: float = THRESHOLD_FACTOR) -> dict:
+def raised_thresholds(thresholds: dict, fitting: dict, factor: float = THRESHOLD_FACTOR,
+                      pooled: bool = True) -> dict:
     """The thresholds raised to `factor` x the matches' fitting-noise gains (each candidate's
-    largest gain on end-to-end no-effect cases) where those are larger."""
+    largest gain on end-to-end no-effect cases) where those are larger. `pooled` (default):
+    every candidate raised by the largest gain of any candidate, because which candidate a
+    match's fitting error favours changes from case to case (session 20: on the six
+    no-effect calibration cases, each left out in turn, per-candidate thresholds alarmed on
+    2 of 6, pooled ones on none; the largest gains came from four different candidates)."""
+    if pooled:
+        top = max(fitting.values(), default=0.0)
+        return {n: max(t, factor * top) for n, t in thresholds.items()}
     return {n: max(t, factor * fitting.get(n, 0.0)) for n, t in thresholds.items()}
 
 

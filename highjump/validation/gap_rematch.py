@@ -133,6 +133,10 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
     sets never share a folder's recordings and matches)."""
     # read first: a bad file fails now, not after the sweep
     fitting = None if calibration is None else read_fitting_noise(calibration)
+    loo = None if calibration is None else {
+        rule: leave_one_out_false_alarms(json.loads(Path(calibration).read_text())["rows"],
+                                         pooled)
+        for rule, pooled in (("pooled", True), ("per_candidate", False))}
     out_dir = Path(out_dir)
     cases_dir = out_dir / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
@@ -159,8 +163,11 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
            "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
     if fitting is not None:
         calibrated = rescore_with_calibration(rows, fitting)
+        single = rescore_with_calibration(rows, fitting, pooled=False)
         out["with_calibration"] = {"calibration": str(calibration), "fitting_noise": fitting,
-                                   "test": score(calibrated), "rows": calibrated}
+                                   "leave_one_out_false_alarms": loo,
+                                   "test": score(calibrated), "rows": calibrated,
+                                   "per_candidate": {"test": score(single), "rows": single}}
     if all("nonlinear" in r for r in rows):
         plain, raised = nonlinear_rows(rows), nonlinear_rows(rows, fitting_noise=True)
         out["nonlinear_attribution"] = {"test": score(plain), "rows": plain,
@@ -206,16 +213,25 @@ def read_fitting_noise(path) -> dict[str, float]:
     return gains
 
 
-def rescore(rows: list[dict]) -> list[dict]:
+def rescore(rows: list[dict], pooled: bool = True) -> list[dict]:
     """The rows attributed again with the fitting noise in the floor: each case's thresholds
     raised by the no-effect cases' gains, the case itself left out (a case does not calibrate
-    itself). First pick only (the stored gains are the first pass's)."""
+    itself; `pooled`: which.raised_thresholds). First pick only (the stored gains are the
+    first pass's)."""
     out = []
     for k, row in enumerate(rows):
         th = which.raised_thresholds({n: c["threshold"] for n, c in row["candidates"].items()},
-                               fitting_noise_gains(rows, skip=k))
+                                     fitting_noise_gains(rows, skip=k), pooled=pooled)
         out.append(_picked_with(row, th))
     return out
+
+
+def leave_one_out_false_alarms(rows: list[dict], pooled: bool) -> tuple[int, int]:
+    """(false alarms, no-effect cases) of `rescore` on a calibration set's no-effect cases,
+    each scored with thresholds from the others: how the rule for the fitting noise is
+    chosen without the test set."""
+    quiet = [r for r in rows if not r["truth"]]
+    return sum(bool(r["attributed"]) for r in rescore(quiet, pooled)), len(quiet)
 
 
 def _picked_with(row: dict, thresholds: dict) -> dict:
@@ -227,20 +243,25 @@ def _picked_with(row: dict, thresholds: dict) -> dict:
     return {**row, "attributed": picked, "gap_share_chosen": picked_share(row, picked)}
 
 
-def rescore_with_calibration(rows: list[dict], fitting: dict[str, float]) -> list[dict]:
+def rescore_with_calibration(rows: list[dict], fitting: dict[str, float],
+                             pooled: bool = True) -> list[dict]:
     """The test rows attributed again with every threshold raised by the calibration set's
     fitting noise (`fitting_noise_gains` of the calibration's rows: each candidate's largest
-    gain on its no-effect cases): the thresholds come from cases apart from those scored."""
+    gain on its no-effect cases; `pooled`: which.raised_thresholds): the thresholds come from
+    cases apart from those scored."""
     return [_picked_with(row, which.raised_thresholds(
-        {n: c["threshold"] for n, c in row["candidates"].items()}, fitting)) for row in rows]
+        {n: c["threshold"] for n, c in row["candidates"].items()}, fitting, pooled=pooled))
+        for row in rows]
 
 
-def nonlinear_rows(rows: list[dict], fitting_noise: bool = False) -> list[dict]:
+def nonlinear_rows(rows: list[dict], fitting_noise: bool = False,
+                   pooled: bool = True) -> list[dict]:
     """The rows as the nonlinear attribution scores them (highjump.diagnosis.nonlinear):
     its pick and top two, and showable where the true candidates' own refit beats the null
     refit by more than its threshold (the data show the effect once it is in the model).
-    `fitting_noise`: each candidate's threshold raised to THRESHOLD_FACTOR x its largest
-    gain on the other no-effect cases (the case itself left out)."""
+    `fitting_noise`: each candidate's threshold raised to THRESHOLD_FACTOR x the largest
+    gain on the other no-effect cases (the case itself left out; `pooled`: any candidate's,
+    which.raised_thresholds)."""
     out = []
     for k, row in enumerate(rows):
         nl = row["nonlinear"]
@@ -248,7 +269,7 @@ def nonlinear_rows(rows: list[dict], fitting_noise: bool = False) -> list[dict]:
         th = {n: r["threshold"] for n, r in ranking.items()}
         if fitting_noise:
             th = which.raised_thresholds(
-                th, fitting_noise_gains(rows, skip=k, gains=_nonlinear_gains))
+                th, fitting_noise_gains(rows, skip=k, gains=_nonlinear_gains), pooled=pooled)
         ranked = sorted(((r["gain"] / max(th[n], 1e-12), n) for n, r in ranking.items()
                          if r["gain"] is not None), reverse=True)
         passing = [n for _, n in ranked
@@ -311,21 +332,39 @@ def markdown(out: dict) -> str:
     c = out.get("with_calibration")
     if c:
         t = c["test"]
+        loo = c.get("leave_one_out_false_alarms")
         lines += ["", f"## Thresholds from the calibration set ({c['calibration']})", "",
-                  "Each candidate's threshold raised to the threshold factor x its largest gain "
-                  "on the calibration set's no-effect cases (cases apart from these; first "
-                  f"pick only): false alarms {_pct(t['false_alarm_rate'])}, top-1 "
+                  "Every candidate's threshold raised to the threshold factor x the largest "
+                  "gain any candidate reaches on the calibration set's no-effect cases (cases "
+                  "apart from these; pooled: which candidate a match's fitting error favours "
+                  "changes from case to case"
+                  + (f"; each calibration case left out in turn, pooled thresholds alarm on "
+                     f"{loo['pooled'][0]} of {loo['pooled'][1]}, per-candidate ones on "
+                     f"{loo['per_candidate'][0]}" if loo else "")
+                  + f"; first pick only): false alarms {_pct(t['false_alarm_rate'])}, top-1 "
                   f"{_pct(t['top1_accuracy'])} and top-2 {_pct(t['top2_accuracy'])} on the "
                   f"{t['showable_cases']} showable, wrong effect "
                   f"{_pct(t['wrong_effect_rate'])}, gap closed by the pick "
                   f"{_pct(t['gap_closed_chosen_median'])} (the truth "
                   f"{_pct(t['gap_closed_true_median'])}).", ""]
         lines += _confusion_lines(t["confusion"])
+        single = c.get("per_candidate")
+        if single:
+            u = single["test"]
+            lines += ["", "With each candidate's threshold raised by its own largest gain "
+                      f"only (per-candidate): false alarms {_pct(u['false_alarm_rate'])}, "
+                      f"top-1 {_pct(u['top1_accuracy'])} on the {u['showable_cases']} "
+                      f"showable, wrong effect {_pct(u['wrong_effect_rate'])}.", "",
+                      "| truth | pooled | per-candidate |", "|---|---|---|"]
+            lines += [f"| {', '.join(r['truth']) or 'none'} | "
+                      f"{', '.join(r['attributed']) or '-'} | "
+                      f"{', '.join(q['attributed']) or '-'} |"
+                      for r, q in zip(c["rows"], single["rows"], strict=True)]
     w = out.get("with_fitting_noise")
     if w:
         t = w["test"]
         lines += ["", "With the matches' fitting noise in the floor (each case's thresholds "
-                  "raised to the threshold factor x the largest gain each candidate reaches "
+                  "raised to the threshold factor x the largest gain any candidate reaches "
                   "on the other no-effect cases; first pick only): false alarms "
                   f"{_pct(t['false_alarm_rate'])}, top-1 {_pct(t['top1_accuracy'])} on the "
                   f"{t['showable_cases']} showable, wrong effect {_pct(t['wrong_effect_rate'])}."
