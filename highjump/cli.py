@@ -261,8 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "(repeatable): the attribution then shares each effect's magnitude "
                      "across the trials and holds each trial out in turn")
     dia.add_argument("--fitting-noise", type=Path, metavar="GAP_REMATCH_JSON",
-                     help="a `gap-validate --rematch` result: raise each candidate's threshold "
-                     "to what its no-effect cases reach (the matches' own fitting noise)")
+                     help="a `gap-validate --rematch` result: raise every candidate's "
+                     "threshold to 2 x the largest gain any candidate reaches on its no-effect "
+                     "cases (the matches' own fitting noise, pooled over the candidates)")
     _add_polish(dia)
     dia.add_argument("--force-plates", action="store_true",
                      help="compare each trial's force plate (<recording>_force.csv beside "

@@ -141,7 +141,8 @@ def diagnose(matched, out_dir, floor_draws: int = 40, null_draws: int = 24, seed
     trials of the same athlete and track) the attribution is joint: each effect's magnitude
     shared by the trials, each trial held out in turn (highjump.diagnosis.trials).
     `fitting_noise`: each candidate's largest gain on end-to-end no-effect cases (a
-    `gap-validate --rematch` run); the thresholds are raised to THRESHOLD_FACTOR x those.
+    `gap-validate --rematch` run); the thresholds are raised to THRESHOLD_FACTOR x the
+    largest of those (pooled over the candidates: which.raised_thresholds).
     `options`: how each match is compared and refitted first (force plates, polish, measured
     inputs, step floor: highjump.diagnosis.options.RefitOptions)."""
     from highjump.diagnosis.trials import heldout_gaps
