@@ -142,5 +142,5 @@ class BatchSimulator:
         status, n = int(row[STATUS_COL]), int(row[STEPS_COL])
         if status != TAKEOFF:
             return TakeoffResult(ok=False, status=STATUS[status], contact_time_s=n * dt)
-        return takeoff_result(n * dt, row[OUTPUTS_COL:], g,
+        return takeoff_result(row[OUTPUTS_COL:], g,
                               peaks=tuple(row[PEAKS_COL:OUTPUTS_COL]))

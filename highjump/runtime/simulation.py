@@ -35,6 +35,7 @@ REGIME_TORQUE_N_M = 1.0  # a generator carrying more is in the taut regime (_sam
 LIFTOFF_CONFIRMATION_S = 0.002
 
 
+@njit(cache=True)
 def confirmation_steps(dt: float) -> int:
     """Steps a run goes on after the takeoff step to confirm it (the prefix cache's bound)."""
     return int(math.ceil(LIFTOFF_CONFIRMATION_S / dt - 1e-9))
@@ -152,7 +153,7 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     coarse, quiet_needed, force_change = int(scheme[0]), scheme[1], scheme[2]
     quiet, fy_last = hist_ctl[n0, 0], hist_ctl[n0, 1]
     max_steps = hist_y.shape[0] - 1
-    n_confirm = int(math.ceil(LIFTOFF_CONFIRMATION_S / dt - 1e-9))
+    n_confirm = confirmation_steps(dt)
     candidate = -1  # the step the foot left at, while it has not yet stayed out n_confirm
     n = n0
     known = False  # stages[0] and hist_aux[n] hold the right-hand side at (t, y) already
@@ -384,9 +385,9 @@ def takeoff_outputs(n, dt, hist_y, hist_anchor, model, controls, work, out):
     rhs(n * dt, y, dy, model, controls, work)
 
 
-def takeoff_result(t_end, row, g, histories=None, peaks=(math.nan, math.nan)) -> TakeoffResult:
-    """The result of a takeoff from its `takeoff_outputs` row (t_end: the takeoff step's end,
-    unused: the contact ends at the liftoff in the row); `peaks` from `contact_peaks`."""
+def takeoff_result(row, g, histories=None, peaks=(math.nan, math.nan)) -> TakeoffResult:
+    """The result of a takeoff from its `takeoff_outputs` row (the contact ends at the
+    liftoff there); `peaks` from `contact_peaks`."""
     com_x, com_y, vx, vy, h_z = row[:5]
     # the flight's extrapolation starts where the foot left for good: the foot's angular
     # acceleration changes by about 1e6 rad/s^3 there
@@ -510,7 +511,7 @@ class Simulator:
         self.hist_aux[n] = work[-1]
         peaks = np.empty(2)
         contact_peaks(self.hist_aux, n, peaks)
-        return takeoff_result(t_end, row, model.gravity,
+        return takeoff_result(row, model.gravity,
                               self._histories(n) if keep_histories else {}, peaks)
 
     def _steps(self, controls, y0, packed, work):
