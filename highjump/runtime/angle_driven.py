@@ -26,7 +26,6 @@ from highjump.runtime.simulation import (
     DEFAULT_MAX_TIME_S,
     DEFAULT_STEP_S,
     LIFTOFF_ITERATIONS,
-    LIFTOFF_TOLERANCE_S,
     NO_TAKEOFF,
     NOT_FINITE,
     NOT_POSITIVE_DEFINITE,
@@ -34,6 +33,7 @@ from highjump.runtime.simulation import (
     TAKEOFF,
     TOO_DEEP,
     confirmation_steps,
+    liftoff_newton,
 )
 from highjump.runtime.touchdown import place_at_touchdown
 
@@ -260,23 +260,17 @@ class AngleDriven:
         h0 = self._lowest_point(t[j], states[j])[0]
         h1 = self._lowest_point(t[j + 1], states[j + 1])[0]
         lo, hi, tau = 0.0, h, h * h0 / (h0 - h1)
-        y = states[j + 1].copy()
+        y, at = states[j + 1].copy(), h
         for _ in range(LIFTOFF_ITERATIONS):
             if not lo < tau < hi:
                 tau = 0.5 * (lo + hi)
             _, _, sub = self.integrate(states[j], float(t[j]), tau, 1, stop_at_takeoff=False,
                                        anchors=hist["anchor"][j].copy())
-            y = sub["state"][-1]
-            height, rate = self._lowest_point(t[j] + tau, y)
-            if height < 0.0:
-                lo = tau
-            else:
-                hi = tau
-            step = -height / rate if rate > 0.0 else 0.5 * (lo + hi) - tau
-            if abs(step) < LIFTOFF_TOLERANCE_S:
+            y, at = sub["state"][-1], tau
+            tau, lo, hi, done = liftoff_newton(tau, *self._lowest_point(t[j] + tau, y), lo, hi)
+            if done:
                 break
-            tau += step
-        return float(t[j] + tau), y
+        return float(t[j] + at), y
 
     def run(self, y0=None, until_s: float | None = None) -> AngleDrivenResult:
         """Touchdown to takeoff; with `until_s` (s from touchdown) integrated on past takeoff

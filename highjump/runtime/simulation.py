@@ -330,16 +330,26 @@ def liftoff_state(n, dt, y0, anchors0, y1, model, controls, work, stages, aux, y
         rk4_step(t0, y_out, tau, model, controls, work, stages, aux)
         tau_state = tau
         h, v = _lowest_point(t0 + tau, y_out, model, r, kin)
-        if h < 0.0:
-            lo = tau
-        else:
-            hi = tau
-        step = -h / v if v > 0.0 else 0.5 * (lo + hi) - tau
-        if abs(step) < LIFTOFF_TOLERANCE_S:
+        tau, lo, hi, done = liftoff_newton(tau, h, v, lo, hi)
+        if done:
             break
-        tau += step
     model.anchors[:] = saved
     return t0 + tau_state
+
+
+@njit(cache=True)
+def liftoff_newton(tau, h, v, lo, hi):
+    """One iteration of the liftoff search at sub-step tau, where the lower foot point is at
+    height h rising at v: (next tau, lo, hi, converged). The bracket [lo, hi] (in the ground at
+    lo, out at hi) narrowed, the Newton step on the height (half the bracket where the point
+    does not rise); converged once the step is below LIFTOFF_TOLERANCE_S. The caller brings a
+    next tau outside the bracket back to its middle."""
+    if h < 0.0:
+        lo = tau
+    else:
+        hi = tau
+    step = -h / v if v > 0.0 else 0.5 * (lo + hi) - tau
+    return tau + step, lo, hi, abs(step) < LIFTOFF_TOLERANCE_S
 
 
 @njit(cache=True)
