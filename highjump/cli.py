@@ -16,7 +16,9 @@ def _integrator_option(parser) -> None:
                         "laws' switches, an RKC2 step over 2 ms where the contact is quiet: "
                         "about 1.8x fewer right-hand sides, 1.5x faster annealing, peak height "
                         "within 0.8 mm of RK4 at 0.05 ms where RK4 at 0.4 ms is within 0.5; "
-                        "the results written are simulated with RK4)")
+                        "the results written are simulated with RK4; Opt 2-4 can end on a "
+                        "constraint's edge by the hybrid's error: session 20's Opt 3 runs "
+                        "scored 7-8 mm less by RK4, so finish those with rk4)")
 
 
 def build_parser() -> argparse.ArgumentParser:
