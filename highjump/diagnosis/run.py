@@ -101,15 +101,16 @@ def linearise_trials(matched, others, floor_draws: int, seed: int, progress=prin
 
 # measured end to end on the calibration set (docs/results/quick/gap_calibration: plates,
 # the matches annealed and polished on the compared channels, the inputs refitted): 4 of 6
-# no-effect cases named an effect at the noise-only thresholds, 2 of 6 with the other cases'
-# fitting noise in them
+# no-effect cases named an effect at the noise-only thresholds; with the other cases'
+# fitting noise in them (leave one out), 2 of 6 per candidate and 0 of 6 pooled (session 20;
+# on the first three no-effect cases of the test set, 0 of 3 pooled)
 FITTING_NOISE_CAUTION = (
     " Caution: these thresholds hold the recording's noise only, not the fits' own (with "
     "force plates a fit stops in one of many valleys, 3-9 noise floors rms where the truth "
     "reaches 1.2-1.5); end to end, no-effect cases were named an effect at such thresholds "
-    "in 4 of 6, with the fitting noise in them in 2 of 6. Pass --fitting-noise with the "
-    "gap_rematch.json of a calibration run (highjump gap-validate --rematch --set "
-    "calibration) before trusting the name.")
+    "in 4 of 6, with the fitting noise in them (pooled over the candidates) in 0 of 6. Pass "
+    "--fitting-noise with the gap_rematch.json of a calibration run (highjump gap-validate "
+    "--rematch --set calibration) before trusting the name.")
 
 
 def cautioned(text: str, attributed, fitting_noise) -> str:

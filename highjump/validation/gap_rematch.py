@@ -160,7 +160,7 @@ def validate_rematch(out_dir, cases=CASES, budget: str = "quick", evaluations=No
            **options.as_dict(),
            "matches_from": None if matches_from is None else str(matches_from),
            "threshold_factor": which.THRESHOLD_FACTOR, "test": score(rows), "rows": rows,
-           "with_fitting_noise": {"test": score(rescored), "rows": rescored}}
+           "with_fitting_noise": {"test": score(rescored), "rows": rescored, "pooled": True}}
     if fitting is not None:
         calibrated = rescore_with_calibration(rows, fitting)
         single = rescore_with_calibration(rows, fitting, pooled=False)
@@ -364,8 +364,9 @@ def markdown(out: dict) -> str:
     if w:
         t = w["test"]
         lines += ["", "With the matches' fitting noise in the floor (each case's thresholds "
-                  "raised to the threshold factor x the largest gain any candidate reaches "
-                  "on the other no-effect cases; first pick only): false alarms "
+                  "raised to the threshold factor x the largest gain "
+                  + ("any candidate reaches" if w.get("pooled") else "each candidate reaches")
+                  + " on the other no-effect cases; first pick only): false alarms "
                   f"{_pct(t['false_alarm_rate'])}, top-1 {_pct(t['top1_accuracy'])} on the "
                   f"{t['showable_cases']} showable, wrong effect {_pct(t['wrong_effect_rate'])}."
                   , "", "| truth | attributed |", "|---|---|"]
