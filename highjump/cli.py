@@ -16,9 +16,10 @@ def _integrator_option(parser) -> None:
                         "laws' switches, an RKC2 step over 2 ms where the contact is quiet: "
                         "about 1.8x fewer right-hand sides, 1.5x faster annealing, peak height "
                         "within 0.8 mm of RK4 at 0.05 ms where RK4 at 0.4 ms is within 0.5; "
-                        "the results written are simulated with RK4; Opt 2-4 can end on a "
-                        "constraint's edge by the hybrid's error: session 20's Opt 3 runs "
-                        "scored 7-8 mm less by RK4, so finish those with rk4)")
+                        "the results written are simulated with RK4; an optimum can end on a "
+                        "constraint's edge by the hybrid's error: session 20's standard Opt 3 "
+                        "runs scored 7-8 mm less by RK4, so `highjump optimise` finishes a "
+                        "hybrid study with RK4, see --rk4-finish)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -177,6 +178,12 @@ def build_parser() -> argparse.ArgumentParser:
                       help="run the three runs on the Dask scheduler at ADDRESS, e.g. "
                       "tcp://host:8786 (docs/scale_out.md)")
     _integrator_option(opt)
+    opt.add_argument("--rk4-finish", type=int, metavar="EVALUATIONS", default=None,
+                     help="with --integrator hybrid: anneal the best run's point once more "
+                     "with RK4 from T0 = 2 mm for EVALUATIONS evaluations (default: four "
+                     "temperature stages of the budget, 22,000 at standard; 0: no finish), "
+                     "kept as the run finish_rk4. Session 20's standard Opt 3 gained 7.5 mm "
+                     "from such a finish, 5.5 of them in its first 11,000 evaluations")
     opt.add_argument("--resume", action="store_true",
                      help="continue unfinished runs from their checkpoints")
     opt.add_argument("--fresh", action="store_true",

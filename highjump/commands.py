@@ -173,13 +173,16 @@ def match(args) -> int:
 
 def optimise(args) -> int:
     if args.restart or args.restart_from:  # --restart-from implies --restart
-        if args.integrator != "rk4":
+        if args.integrator != "rk4" or args.rk4_finish is not None:
             raise ValueError("a restart anneals with RK4 (the study's reference): "
-                             "--integrator is for the study's own runs")
+                             "--integrator and --rk4-finish are for the study's own runs")
         if args.side_by_side or args.scheduler:
             raise ValueError("a restart is one run: --side-by-side and --scheduler are for "
                              "the study's three runs")
         return _restart(args)
+    if args.rk4_finish is not None and (args.integrator == "rk4" or args.rk4_finish < 0):
+        raise ValueError("--rk4-finish: expected a number of evaluations >= 0 with "
+                         "--integrator hybrid (an RK4 study needs no RK4 finish)")
     from highjump.distribute import SchedulerUnreachable, SweepFailed, sweep_client
     from highjump.studies.run import run_study
 
@@ -191,7 +194,7 @@ def optimise(args) -> int:
                           repeat_evaluations=args.repeat_evaluations,
                           optimiser=args.optimiser, fresh=args.fresh,
                           force_limit_bw=args.force_limit_bw, client=client,
-                          integrator=args.integrator)
+                          integrator=args.integrator, finish_evaluations=args.rk4_finish)
     except (SweepFailed, SchedulerUnreachable) as err:
         print(f"highjump: error: {err}", file=sys.stderr)
         return 2
@@ -206,6 +209,10 @@ def optimise(args) -> int:
           f"{s['angular_momentum_kg_m2_s']:.1f} kg m^2/s")
     print(f"knee {s['knee_takeoff_deg']:.0f} deg at takeoff, {s['knee_flight_deg']:.0f} in "
           f"flight; ankle {s['ankle_takeoff_deg']:.0f} / {s['ankle_flight_deg']:.0f} deg")
+    finish = s["runs"].get("finish_rk4")
+    if finish:
+        print(f"RK4 finish from {finish['start']} ({finish['start_objective_m']:.4f} m by RK4): "
+              f"{finish['objective_m']:.4f} m after {finish['evaluations']} evaluations")
     print(f"repeats: spread of peak height {s['repeat_spread_peak_height_m']:.3f} m; "
           f"{s['simulations']} simulations in {s['minutes']:.1f} min")
     return 0

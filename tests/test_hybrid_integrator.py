@@ -150,15 +150,30 @@ def test_a_hybrid_study_reports_rk4_heights(tmp_path):
     from highjump.studies.run import run_study
 
     s = run_study(1, match_summary=RESULTS / "quick" / "match_summary.json", results=tmp_path,
-                  workers=1, progress=False, evaluations=120, integrator="hybrid")
+                  workers=1, progress=False, evaluations=120, integrator="hybrid",
+                  finish_evaluations=60)
     assert s["integrator"] == "hybrid"
     rk4 = MatchedModel(RESULTS / "quick" / "match_summary.json")
     x = np.array(list(s["parameters"].values()))
-    assert s["peak_height_m"] == rk4.outcome(x, 1).peak_height_m
-    for run in s["runs"].values():  # short runs near the match: the schemes agree
-        assert abs(run["hybrid_disagreement_m"]) < 5e-3
+    best = rk4.outcome(x, 1)
+    assert s["peak_height_m"] == best.peak_height_m
+    assert s["objective_m"] == best.score_m  # the best run's score is RK4's
+    runs = s["runs"]
+    for name in ("main", "repeat_a", "repeat_b"):  # short runs near the match: they agree
+        assert abs(runs[name]["hybrid_disagreement_m"]) < 5e-3
+    # the RK4 finish: from the best rescored run, never below it, not counted as a repeat
+    finish = runs["finish_rk4"]
+    start = max(("main", "repeat_a", "repeat_b"), key=lambda r: runs[r]["objective_m"])
+    assert finish["start"] == start and finish["integrator"] == "rk4"
+    assert finish["start_objective_m"] == runs[start]["objective_m"]
+    assert finish["objective_m"] >= runs[start]["objective_m"]
+    assert finish["evaluations"] <= 60 + 2  # the limit, give or take the annealer's batch
+    assert s["objective_m"] == max(r["objective_m"] for r in runs.values())
+    heights = [runs[name]["nominal"]["peak_height_m"] for name in ("main", "repeat_a",
+                                                                   "repeat_b")]
+    assert s["repeat_spread_peak_height_m"] == max(heights) - min(heights)
     saved = json.loads((tmp_path / "studies" / "opt1" / "summary.json").read_text())
-    assert saved["integrator"] == "hybrid"
+    assert saved["integrator"] == "hybrid" and saved["best_run"] == s["best_run"]
 
 
 def test_the_benchmark_counts_right_hand_sides_per_accepted_step(standard):

@@ -85,3 +85,15 @@ def test_every_option_of_every_command_has_help():
     missing = [(name, a.dest) for name, p in sub.choices.items() for a in p._actions
                if not isinstance(a, argparse._HelpAction) and not a.help]
     assert missing == []
+
+
+@pytest.mark.parametrize("extra", [["--rk4-finish", "1000"],
+                                   ["--integrator", "hybrid", "--rk4-finish", "-5"],
+                                   ["--restart", "--integrator", "hybrid", "--rk4-finish", "9"]])
+def test_an_rk4_finish_is_refused_where_it_means_nothing(tmp_path, capsys, extra):
+    from highjump.cli import main
+
+    code = main(["optimise", "2", "--results", str(tmp_path), "--no-progress", *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and "--rk4-finish" in err and "Traceback" not in err
+    assert not any(tmp_path.iterdir())  # nothing started, nothing written

@@ -251,7 +251,8 @@ def write_report(results="results") -> Path:
         "", "(A run `restart_from_optJ` is `highjump optimise N --restart`: from Opt J's "
         "solution, which scored higher on this objective than the study's own; "
         "`restart_from_<strategy>_<start>` the same from a run of another search, "
-        "`--restart-from FILE` (e.g. full-budget repeats); not repeats.)",
+        "`--restart-from FILE` (e.g. full-budget repeats); `finish_rk4` a hybrid study's "
+        "best point annealed once more with RK4 (`--rk4-finish`); none of them repeats.)",
         "", "## Each solution on each objective [m]", "",
         "Rows: the objective; columns: the solution. The diagonal is each study's own "
         "result; an entry above it means that study's search stopped short.", "",

@@ -18,29 +18,25 @@ is kept as ``restart_from_<strategy>_<start>``.
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 
-from highjump.optimise import BUDGETS, optimiser_named, run_optimiser
+from highjump.optimise import optimiser_named
 from highjump.optimise.checkpoint import refuse_to_overwrite
-from highjump.physics.activation import LOWER_BOUNDS, UPPER_BOUNDS
 from highjump.studies.objectives import MatchedModel, study_evaluator
 from highjump.studies.run import (
+    FINISH_T0_M,
     RESULTS,
+    anneal_from,
     best_fields,
     problem_tag,
     read_summary,
-    run_record,
     study_dir,
     study_solution,
     write_study,
 )
 
-# Starting temperature of the finish (m): a trial 1 mm worse is first accepted with
-# probability exp(-1 / 2) = 0.6 (the study's main runs start at 20 mm).
-FINISH_T0_M = 0.002
 KINDS = (1, 2, 3, 4)
 
 
@@ -151,23 +147,15 @@ def restart_study(kind: int, results=RESULTS, budget: str = "quick", seed: int =
             return {"restarted": False, "scores_m": scores, "summary": summary}
         source = max(better, key=better.get)
         name = f"restart_from_opt{source}" if source in KINDS else f"restart_from_{source}"
-        run_seed = seed + (10 * source if source in KINDS
-                           else 100 + list(others).index(source))
-        annealer = optimiser_named("anneal")
-        checkpoint = out / f"{name}{annealer.checkpoint_suffix}"
-        refuse_to_overwrite([checkpoint], resume, fresh)
-        x0 = np.clip(others[source], LOWER_BOUNDS, UPPER_BOUNDS)
-        opt = annealer.cls.for_budget(x0, LOWER_BOUNDS, UPPER_BOUNDS, BUDGETS[budget],
-                                      seed=run_seed, objective_scale=t0_m,
-                                      maxevl=evaluations)
-        began = time.perf_counter()
-        res = run_optimiser(opt, evaluator, checkpoint=checkpoint,
-                            resume=checkpoint if resume and checkpoint.exists() else None,
-                            progress=progress,
-                            tag=f"opt{kind}:{name}:{problem_tag(match, model)}")
     finally:
         evaluator.close()
-    run = run_record(model, kind, res, time.perf_counter() - began)
+    run_seed = seed + (10 * source if source in KINDS else 100 + list(others).index(source))
+    checkpoint = out / f"{name}{optimiser_named('anneal').checkpoint_suffix}"
+    refuse_to_overwrite([checkpoint], resume, fresh)
+    run = anneal_from(model, kind, others[source], budget=budget, seed=run_seed, t0_m=t0_m,
+                      evaluations=evaluations, checkpoint=checkpoint, resume=resume,
+                      progress=progress, workers=workers,
+                      tag=f"opt{kind}:{name}:{problem_tag(match, model)}")
     run.update(start_objective_m=better[source], t0_m=t0_m, budget=budget,
                start=source_label(source), seed=run_seed)
     summary["runs"][name] = {k: v for k, v in run.items() if k != "x"}

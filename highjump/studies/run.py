@@ -33,6 +33,12 @@ RESULTS = Path("results")
 # Initial temperature in metres of objective: a trial 1 cm worse is first accepted with
 # probability exp(-0.01 / T0) = 0.6.
 T0_M = 0.02
+# The RK4 finish of a hybrid study (`finish_with_rk4`): a trial 1 mm worse is first accepted
+# with probability exp(-1 / 2) = 0.6; four temperature stages of the budget's schedule (at
+# `standard` 22,000 evaluations). Session 20's standard Opt 3 gained 5.5 of its finish's
+# 7.5 mm in the first two stages (11,001 evaluations; converged after 104,501).
+FINISH_T0_M = 0.002
+FINISH_STAGES = 4
 DESCRIPTIONS = {1: "no constraints", 2: "angular momentum constraint",
                 3: "angular momentum and anatomical constraints",
                 4: "as Opt 3, robust to +-5 ms knee and hip extensor onset shifts"}
@@ -89,7 +95,7 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
               repeat_evaluations: int | None = None, evaluations: int | None = None,
               optimiser: str = "anneal", fresh: bool = False,
               force_limit_bw: float | None = None, client=None,
-              integrator: str = "rk4") -> dict:
+              integrator: str = "rk4", finish_evaluations: int | None = None) -> dict:
     """Optimisation `kind` and its two repeats with the registered `optimiser`
     (highjump.optimise.registry: "anneal" the paper's, "cmaes", ...) built for `budget`; the
     repeats differ by start, seed and parameter order (for an optimiser that uses one).
@@ -100,11 +106,17 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     `integrator` "hybrid": the optimisers' simulations step by the hybrid scheme
     (highjump.runtime.integrator); every run's point is then scored again with RK4, the
     summary's heights and objectives are RK4's and the best run is chosen by them (the
-    hybrid's objective kept beside, `objective_hybrid_m`)."""
+    hybrid's objective kept beside, `objective_hybrid_m`); then the best point is annealed
+    once more with RK4 (`finish_with_rk4`, `finish_evaluations` of them: default
+    FINISH_STAGES temperature stages, 0 for none), because a constrained optimum found by the
+    hybrid can sit on a constraint's edge by the hybrid's error."""
     chosen = optimiser_named(optimiser)
     out = study_dir(kind, results)
     checkpoints = {name: out / f"{name}{chosen.checkpoint_suffix}" for name in RUN_NAMES}
-    refuse_to_overwrite(checkpoints.values(), resume, fresh)
+    finish = integrator != "rk4" and finish_evaluations != 0
+    finish_checkpoint = out / f"{FINISH_RUN}{optimiser_named('anneal').checkpoint_suffix}"
+    refuse_to_overwrite([*checkpoints.values(), *([finish_checkpoint] if finish else [])],
+                        resume, fresh)
     out.mkdir(parents=True, exist_ok=True)
     model = MatchedModel(match_summary, force_limit_bw=force_limit_bw, integrator=integrator)
     _ = model.simulator  # a bad match summary or recording fails here, with its message
@@ -135,8 +147,13 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     if integrator != "rk4":
         model = MatchedModel(match_summary, force_limit_bw=force_limit_bw)
         rescore_with_rk4(model, kind, runs)
+    # the repeats' spread, before a finish adds a run that is not independent
+    heights = [runs[name]["nominal"]["peak_height_m"] for name in RUN_NAMES]
+    if finish:
+        runs[FINISH_RUN] = finish_with_rk4(model, kind, runs, budget, seed, finish_checkpoint,
+                                           finish_evaluations, resume, progress, workers,
+                                           problem_tag(match_summary, model))
     best = max(runs, key=lambda r: runs[r]["objective_m"])
-    heights = [r["nominal"]["peak_height_m"] for r in runs.values()]
     summary = {
         "optimisation": kind, "description": DESCRIPTIONS[kind], "budget": budget,
         "optimiser": optimiser, "force_limit_bw": force_limit_bw, "integrator": integrator,
@@ -151,6 +168,48 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     write_study(out, summary, source=f"highjump.studies, {optimiser}, budget {budget}, "
                                      f"seed {seed}")
     return summary
+
+
+FINISH_RUN = "finish_rk4"
+
+
+def finish_with_rk4(model: MatchedModel, kind: int, runs: dict, budget: str, seed: int,
+                    checkpoint: Path, evaluations: int | None, resume: bool, progress: bool,
+                    workers: int, tag: str) -> dict:
+    """The RK4 finish of a hybrid study: annealing with RK4 (`model`) from the best of the
+    rescored `runs`, at FINISH_T0_M, for `evaluations` (None: FINISH_STAGES temperature
+    stages of the budget). The annealer keeps the best point it evaluates, its start
+    included, so the finish never scores below the run it starts from."""
+    start = max(runs, key=lambda r: runs[r]["objective_m"])
+    b = BUDGETS[budget]
+    limit = evaluations or FINISH_STAGES * b.ns * b.nt * len(ACTIVATION_PARAMETER_NAMES)
+    run = anneal_from(model, kind, np.array(runs[start]["x"]), budget=budget,
+                      seed=seed + 50, t0_m=FINISH_T0_M, evaluations=limit,
+                      checkpoint=checkpoint, resume=resume, progress=progress,
+                      workers=workers, tag=f"opt{kind}:{FINISH_RUN}:{tag}")
+    run.update(start=start, start_objective_m=runs[start]["objective_m"], t0_m=FINISH_T0_M,
+               integrator="rk4", seed=seed + 50)
+    return run
+
+
+def anneal_from(model: MatchedModel, kind: int, x0: np.ndarray, *, budget: str, seed: int,
+                t0_m: float, evaluations: int | None, checkpoint: Path, resume: bool,
+                progress: bool, workers: int, tag: str) -> dict:
+    """One annealing run of optimisation `kind` on `model` from `x0` at starting temperature
+    `t0_m` (a finish or a restart), checkpointed; its run record."""
+    annealer = optimiser_named("anneal")
+    opt = annealer.cls.for_budget(np.clip(x0, LOWER_BOUNDS, UPPER_BOUNDS), LOWER_BOUNDS,
+                                  UPPER_BOUNDS, BUDGETS[budget], seed=seed,
+                                  objective_scale=t0_m, maxevl=evaluations)
+    evaluator = study_evaluator(model, kind, workers)
+    began = time.perf_counter()
+    try:
+        res = run_optimiser(opt, evaluator, checkpoint=checkpoint,
+                            resume=checkpoint if resume and checkpoint.exists() else None,
+                            progress=progress, tag=tag)
+    finally:
+        evaluator.close()
+    return run_record(model, kind, res, time.perf_counter() - began)
 
 
 HYBRID_TOLERANCE_M = 1e-3  # a run whose point the step schemes score further apart is named
