@@ -21,10 +21,8 @@ from highjump.generated import angle_driven as ad
 from highjump.generated import full
 from highjump.physics import forces, prescribed
 from highjump.physics.prescribed import PrescribedMotion
-from highjump.runtime.simulation import (
-    DEFAULT_MAX_DEPTH_M,
-    DEFAULT_MAX_TIME_S,
-    DEFAULT_STEP_S,
+from highjump.runtime.simulation import DEFAULT_MAX_DEPTH_M, DEFAULT_MAX_TIME_S, DEFAULT_STEP_S
+from highjump.runtime.takeoff import (
     LIFTOFF_ITERATIONS,
     NO_TAKEOFF,
     NOT_FINITE,

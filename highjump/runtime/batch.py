@@ -17,16 +17,14 @@ from numba import njit, prange
 from highjump.runtime.dynamics import N_AUX, N_STATE, new_work_arrays
 from highjump.runtime.model import PackedModel
 from highjump.runtime.prefix_cache import StoredRun, TrajectoryCache
-from highjump.runtime.simulation import (
+from highjump.runtime.simulation import Simulator, _integrate, copy_start
+from highjump.runtime.takeoff import (
     N_TAKEOFF_OUTPUTS,
     STATUS,
     TAKEOFF,
-    Simulator,
     TakeoffResult,
-    _integrate,
     confirmation_steps,
     contact_peaks,
-    copy_start,
     takeoff_outputs,
     takeoff_result,
 )
