@@ -5,7 +5,8 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # RESUME=1 continues interrupted runs, FRESH=1 starts over on their checkpoints;
 # INTEGRATOR=hybrid: the annealers' simulations by the hybrid step scheme (README, Speed; the
-# results written are simulated with RK4)
+# results written are simulated with RK4, and each optimisation's best point is annealed once
+# more with RK4: `highjump optimise --rk4-finish`)
 RESUME_FLAGS = $(if $(RESUME),--resume) $(if $(FRESH),--fresh)
 RUN_FLAGS = $(RESUME_FLAGS) $(if $(INTEGRATOR),--integrator $(INTEGRATOR))
 # FORCE_LIMIT=<body weights>: the optimisations also penalise a peak vertical ground force

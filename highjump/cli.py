@@ -19,7 +19,7 @@ def _integrator_option(parser) -> None:
                         "the results written are simulated with RK4; an optimum can end on a "
                         "constraint's edge by the hybrid's error: session 20's standard Opt 3 "
                         "runs scored 7-8 mm less by RK4, so `highjump optimise` finishes a "
-                        "hybrid study with RK4, see --rk4-finish)")
+                        "hybrid study with RK4)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -181,9 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--rk4-finish", type=int, metavar="EVALUATIONS", default=None,
                      help="with --integrator hybrid: anneal the best run's point once more "
                      "with RK4 from T0 = 2 mm for EVALUATIONS evaluations (default: four "
-                     "temperature stages of the budget, 22,000 at standard; 0: no finish), "
-                     "kept as the run finish_rk4. Session 20's standard Opt 3 gained 7.5 mm "
-                     "from such a finish, 5.5 of them in its first 11,000 evaluations")
+                     "temperature stages of the budget, 22,001 at standard; 0: no finish), "
+                     "kept as the run finish_rk4; it runs here, after the three runs, also "
+                     "with --side-by-side or --scheduler. Session 20's standard Opt 3 gained "
+                     "7.5 mm from such a finish, 5.5 of them in its first 11,000 evaluations")
     opt.add_argument("--resume", action="store_true",
                      help="continue unfinished runs from their checkpoints")
     opt.add_argument("--fresh", action="store_true",

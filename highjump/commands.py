@@ -182,7 +182,7 @@ def optimise(args) -> int:
         return _restart(args)
     if args.rk4_finish is not None and (args.integrator == "rk4" or args.rk4_finish < 0):
         raise ValueError("--rk4-finish: expected a number of evaluations >= 0 with "
-                         "--integrator hybrid (an RK4 study needs no RK4 finish)")
+                         "--integrator hybrid (an RK4 study needs no RK4 finish)")  # before Dask
     from highjump.distribute import SchedulerUnreachable, SweepFailed, sweep_client
     from highjump.studies.run import run_study
 

@@ -97,3 +97,15 @@ def test_an_rk4_finish_is_refused_where_it_means_nothing(tmp_path, capsys, extra
     err = capsys.readouterr().err
     assert code == 2 and "--rk4-finish" in err and "Traceback" not in err
     assert not any(tmp_path.iterdir())  # nothing started, nothing written
+
+
+def test_the_rk4_finish_lasts_four_whole_temperature_stages_of_every_budget(tmp_path):
+    from highjump.studies.run import finish_evaluations_default, run_study
+
+    # ns * nt * 55 trials a stage (nt = max(100, 5 * 55) at paper), plus the start point
+    assert finish_evaluations_default("quick") == 4 * 5 * 5 * 55 + 1 == 5_501
+    assert finish_evaluations_default("standard") == 4 * 10 * 10 * 55 + 1 == 22_001
+    assert finish_evaluations_default("paper") == 4 * 20 * 275 * 55 + 1 == 1_210_001
+    with pytest.raises(ValueError, match="RK4 finish"):  # from Python as from the CLI
+        run_study(1, results=tmp_path, integrator="rk4", finish_evaluations=100)
+    assert not any(tmp_path.iterdir())

@@ -35,7 +35,7 @@ RESULTS = Path("results")
 T0_M = 0.02
 # The RK4 finish of a hybrid study (`finish_with_rk4`): a trial 1 mm worse is first accepted
 # with probability exp(-1 / 2) = 0.6; four temperature stages of the budget's schedule (at
-# `standard` 22,000 evaluations). Session 20's standard Opt 3 gained 5.5 of its finish's
+# `standard` 22,001 evaluations). Session 20's standard Opt 3 gained 5.5 of its finish's
 # 7.5 mm in the first two stages (11,001 evaluations; converged after 104,501).
 FINISH_T0_M = 0.002
 FINISH_STAGES = 4
@@ -110,6 +110,10 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
     once more with RK4 (`finish_with_rk4`, `finish_evaluations` of them: default
     FINISH_STAGES temperature stages, 0 for none), because a constrained optimum found by the
     hybrid can sit on a constraint's edge by the hybrid's error."""
+    if finish_evaluations is not None and (integrator == "rk4" or finish_evaluations < 0):
+        raise ValueError("an RK4 finish: expected a number of evaluations >= 0 for a study "
+                         f"with the hybrid integrator, got {finish_evaluations} with "
+                         f"{integrator} (an RK4 study needs no RK4 finish)")
     chosen = optimiser_named(optimiser)
     out = study_dir(kind, results)
     checkpoints = {name: out / f"{name}{chosen.checkpoint_suffix}" for name in RUN_NAMES}
@@ -173,6 +177,13 @@ def run_study(kind: int, match_summary="results/match/summary.json", budget="qui
 FINISH_RUN = "finish_rk4"
 
 
+def finish_evaluations_default(budget: str) -> int:
+    """FINISH_STAGES whole temperature stages of `budget` (the start point is the first
+    evaluation)."""
+    per_stage = BUDGETS[budget].evaluations_per_temperature(len(ACTIVATION_PARAMETER_NAMES))
+    return FINISH_STAGES * per_stage + 1
+
+
 def finish_with_rk4(model: MatchedModel, kind: int, runs: dict, budget: str, seed: int,
                     checkpoint: Path, evaluations: int | None, resume: bool, progress: bool,
                     workers: int, tag: str) -> dict:
@@ -181,14 +192,13 @@ def finish_with_rk4(model: MatchedModel, kind: int, runs: dict, budget: str, see
     stages of the budget). The annealer keeps the best point it evaluates, its start
     included, so the finish never scores below the run it starts from."""
     start = max(runs, key=lambda r: runs[r]["objective_m"])
-    b = BUDGETS[budget]
-    limit = evaluations or FINISH_STAGES * b.ns * b.nt * len(ACTIVATION_PARAMETER_NAMES)
+    limit = evaluations or finish_evaluations_default(budget)
     run = anneal_from(model, kind, np.array(runs[start]["x"]), budget=budget,
                       seed=seed + 50, t0_m=FINISH_T0_M, evaluations=limit,
                       checkpoint=checkpoint, resume=resume, progress=progress,
                       workers=workers, tag=f"opt{kind}:{FINISH_RUN}:{tag}")
     run.update(start=start, start_objective_m=runs[start]["objective_m"], t0_m=FINISH_T0_M,
-               integrator="rk4", seed=seed + 50)
+               integrator="rk4", seed=seed + 50, budget=budget)
     return run
 
 
@@ -230,7 +240,8 @@ def rescore_with_rk4(model: MatchedModel, kind: int, runs: dict) -> None:
         if abs(r["hybrid_disagreement_m"]) > HYBRID_TOLERANCE_M:
             print(f"highjump: warning: opt{kind} {name}: the hybrid step scheme scored its "
                   f"point {r['hybrid_disagreement_m']:+.4f} m from RK4 (the RK4 score is "
-                  f"kept); rerun with --integrator rk4 to check the optimum", file=sys.stderr)
+                  f"kept; the study's RK4 finish starts from the best RK4 score)",
+                  file=sys.stderr)
 
 
 def run_one(spec: dict, model: MatchedModel, evaluator=None, progress: bool = False,
