@@ -2,8 +2,9 @@
 
 Each metric is compared with a range in ``highjump/data/audit_ranges.toml`` (every range
 names its source) and flagged when outside it. The metrics come from the time histories (the
-columns of `highjump.api.history_columns`), so a `highjump simulate --out` file is audited as
-it stands; a study or match summary is re-simulated first (highjump.checks.audit_files).
+columns of `highjump.runtime.histories.history_columns`), so a `highjump simulate --out` file
+is audited as it stands; a study or match summary is re-simulated first
+(highjump.checks.audit_files).
 """
 
 from __future__ import annotations
@@ -219,8 +220,8 @@ def generator_maxima(sim) -> dict:
 
 def audit_run(sim, controls, result, ranges=None, file="", kind="simulate") -> Audit:
     """Audit a run of `sim` with `controls` (result with histories)."""
-    from highjump.api import history_columns
     from highjump.checks.energy import energy_budget
+    from highjump.runtime.histories import history_columns
 
     if not result.histories:
         raise ValueError("audit_run needs a result run with keep_histories=True")

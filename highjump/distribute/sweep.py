@@ -19,20 +19,15 @@ import sys
 import traceback
 import uuid
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
+from highjump.distribute.task import Task, _name, call
+
 DEFAULT_RETRIES = 2  # extra attempts for a task that raises (a lost worker is retried anyway)
 _ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
-
-
-@dataclass(frozen=True)
-class Task:
-    id: str                    # stable across reruns: the result's file name
-    fn: Callable[..., dict]    # module-level; returns a JSON-able dict
-    args: dict = field(default_factory=dict)  # JSON-able keyword arguments
 
 
 @dataclass
@@ -49,10 +44,6 @@ class SweepResult:
 
 class SweepFailed(RuntimeError):
     """Some tasks kept failing; their errors are in <out>/<id>.failed.json."""
-
-
-def _name(fn) -> str:
-    return f"{fn.__module__}.{fn.__qualname__}"
 
 
 def _plain(obj):
@@ -87,13 +78,6 @@ def load_done(out_dir, task: Task):
             and rec.get("args") == _plain(task.args))
     return rec.get("result") if same and "result" in rec else None
 
-
-def call(fn, args: dict, shared: dict | None = None) -> dict:
-    result = fn(**args, **(shared or {}))
-    if not isinstance(result, dict):
-        raise TypeError(f"{_name(fn)} returned {type(result).__name__}, not a dict")
-    json.dumps(result)  # not JSON-able: fail here, as the task's error
-    return result
 
 
 class _Recorder:

@@ -9,7 +9,7 @@ from contextlib import contextmanager
 import cloudpickle
 from distributed import WorkerPlugin
 
-from highjump.distribute.sweep import call
+from highjump.distribute.task import call
 
 _PAYLOADS: dict[str, bytes] = {}   # key -> pickled shared objects, as the plugin delivered
 _LOADED: dict[str, dict] = {}      # key -> the objects, unpickled by the first task needing them

@@ -188,8 +188,8 @@ def _sequence(ax, sim, cols, state, takeoff):
 
 def takeoff_figure(sim, result):
     """Stick-figure sequence, joint angles and ground reaction force of one takeoff."""
-    from highjump.api import history_columns
     from highjump.checks.audit import body_weight_n
+    from highjump.runtime.histories import history_columns
 
     cols = history_columns(sim, result)
     t = cols["time_s"]

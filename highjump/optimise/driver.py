@@ -11,12 +11,15 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .checkpoint import read_checkpoint, write_checkpoint
 from .evaluators import Evaluator, Objective, as_evaluator
-from .interface import Optimiser
 from .progress import ProgressBar
 from .result import OptimisationInterrupted, OptimResult
+
+if TYPE_CHECKING:  # the interface's `optimize` calls this driver
+    from .interface import Optimiser
 
 
 def run_optimiser(
