@@ -240,7 +240,7 @@ def rescore_with_rk4(model: MatchedModel, kind: int, runs: dict) -> None:
         if abs(r["hybrid_disagreement_m"]) > HYBRID_TOLERANCE_M:
             print(f"highjump: warning: opt{kind} {name}: the hybrid step scheme scored its "
                   f"point {r['hybrid_disagreement_m']:+.4f} m from RK4 (the RK4 score is "
-                  f"kept; the study's RK4 finish starts from the best RK4 score)",
+                  f"kept; an RK4 finish, --rk4-finish, starts from the best RK4 score)",
                   file=sys.stderr)
 
 
