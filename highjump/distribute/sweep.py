@@ -79,7 +79,6 @@ def load_done(out_dir, task: Task):
     return rec.get("result") if same and "result" in rec else None
 
 
-
 class _Recorder:
     """Writes each outcome as it arrives and keeps the results in task order."""
 
