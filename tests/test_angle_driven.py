@@ -21,40 +21,32 @@ from scipy.interpolate import PPoly
 from highjump.diagnosis import split
 from highjump.generated import angle_driven as adm
 from highjump.generated import full
-from highjump.physics import forces, prescribed
 from highjump.physics.activation import STARTING_GUESS_PATH, load_activations
 from highjump.physics.prescribed import PrescribedMotion
 from highjump.recording.synthesize import DATA, PROVENANCE, reference_simulator
 from highjump.runtime.angle_driven import JOINTS, NO_CONTACT, AngleDriven, motion_from_samples
-from highjump.runtime.dynamics import NQ
-from highjump.runtime.integrator import rk4_step
+from highjump.runtime.dynamics import N_STATE, NQ, rhs
 from highjump.runtime.scenario import Scenario
 
 NA = len(adm.COORDINATES)
 
 
 def _torque_driven_samples(sim, controls):
-    """(result, t, states, accelerations) of a torque-driven takeoff, stepped as
-    simulation._integrate steps it, keeping each step's first RK4 stage (udot at the step)."""
+    """(result, t, states, accelerations) of a torque-driven takeoff: its stored states and
+    the right-hand side's udot at each, with the contact anchors in force there."""
     result = sim.run(controls)
     assert result.ok, result.status
-    n_to = len(result.histories["time_s"]) - 1  # the takeoff step
+    hist = result.histories
+    n_to = len(hist["time_s"]) - 1  # the takeoff step
     m, h = sim.model, sim.step_s
-    m.anchors[:] = np.nan
-    y = sim.initial_state(controls)
-    m.anchors[1] = sim._heel_x(y)
-    packed, work, stages = m.packed(), sim.work.arrays(), sim.stages.arrays()
-    aux, kin, f, r = np.zeros(sim.hist_aux.shape[1]), np.zeros(8), np.zeros(4), np.zeros(6)
-    states, accel = [], []
+    packed, work = m.packed(), sim.work.arrays()
+    states = hist["state"][:n_to + 1]
+    accel = []
+    dy = np.zeros(N_STATE)
     for n in range(n_to + 1):
-        states.append(y.copy())
-        rk4_step(n * h, y, h, packed, controls, work, stages, aux)
-        accel.append(stages[0][NQ:2 * NQ].copy())
-        prescribed.evaluate_all(packed.pp_breaks, packed.pp_coefs, packed.pp_n, (n + 1) * h, r)
-        full.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, m.p, kin)
-        forces.update_anchors(kin, m.anchors, m.contact, f)
-    states = np.array(states)
-    np.testing.assert_array_equal(states, result.histories["state"][:n_to + 1])
+        m.anchors[:] = hist["anchor"][n]
+        rhs(n * h, states[n], dy, packed, controls, work)
+        accel.append(dy[NQ:2 * NQ].copy())
     return result, np.arange(n_to + 1) * h, states, np.array(accel)
 
 

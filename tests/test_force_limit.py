@@ -109,6 +109,8 @@ def test_the_shipped_force_limited_optima_stay_inside_the_vertical_range():
         assert doc["force_limit_bw"] == 7.9
         x = np.array([doc["parameters"][n] for n in ACTIVATION_PARAMETER_NAMES])
         out = model.outcome(x, min(kind, 3))
-        # (the contact ends at the liftoff since session 20: the heights moved by <= 26 um)
-        assert out.peak_height_m == pytest.approx(doc["peak_height_m"], abs=1e-4)
+        # (the contact ends at the liftoff since session 20: the heights moved by <= 26 um;
+        # session 22's contact inside a step, the anchor a stage sees and the landing step
+        # split: by -0.56 / -0.43 / +0.26 / -0.07 mm, the 0.4 ms step's error on these slaps)
+        assert out.peak_height_m == pytest.approx(doc["peak_height_m"], abs=1e-3)
         assert out.peak_vertical_force_bw <= 8.0

@@ -29,13 +29,16 @@ def test_video_is_converged_at_the_step(pair):
 
 
 def test_the_plates_impact_is_not(pair):
-    """The largest step error of each plate axis is at the impact (first 15 % of contact)
-    and several floors (measured 11 and 28); elsewhere it is under a floor (median 0.3)."""
+    """The largest step error of each plate axis is at the impact (first 15 % of contact),
+    the vertical one several floors (measured 21); elsewhere it is under a floor (median 0.2).
+    The horizontal impact is converged to about a floor since session 22 (1.2; was 11): a
+    step's stages see the anchor a sliding point has dragged."""
     _, b = pair
     e, k = b.step_error[b.n_video:], len(b.plate.t)
     for axis in range(2):
         s = e[axis * k:(axis + 1) * k]
-        assert np.argmax(s) < 0.15 * k and s.max() > 3.0 and np.median(s) < 1.0
+        assert np.argmax(s) < 0.15 * k and np.median(s) < 1.0
+    assert e[k:].max() > 3.0 and e[:k].max() < 3.0
 
 
 def test_the_floor_only_grows_by_the_step_error(pair):

@@ -45,16 +45,19 @@ def test_regeneration_reproduces_the_shipped_recording(provenance, tmp_path):
     write_csv(rec, tmp_path / "trial_main.csv")
     new = (tmp_path / "trial_main.csv").read_text().splitlines()
     shipped = (syn.DATA / "trial_main.csv").read_text().splitlines()
-    # the header and column names to the byte; the numbers to rounding: the generated sparse
-    # solve of session 5 changed the operation order (differences from the 12th digit on,
-    # and the shipped matches name the recording by its sha256, so it is not rewritten)
+    # the header and column names to the byte; the numbers to 0.5 mm: the generated sparse
+    # solve of session 5 changed the operation order (differences from the 12th digit on),
+    # and session 22's contact inside a step (the anchor a stage sees, the landing step
+    # split) moved the reference model's landmarks by up to 0.2 mm, the 0.4 ms step's
+    # error, against 3 mm of digitising noise; the shipped matches name the recording by
+    # its sha256, so it is not rewritten
     assert [line for line in new if not line[:1].isdigit() and not line.startswith("-")] == \
         [line for line in shipped if not line[:1].isdigit() and not line.startswith("-")]
     rows = [(np.array(a.split(","), float), np.array(b.split(","), float))
             for a, b in zip(new, shipped, strict=True) if a[:1].isdigit() or a[:1] == "-"]
     assert rows
     for a, b in rows:
-        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=5e-4)
 
 
 def test_touchdown_conditions_reproduce_table1_within_the_noise(provenance):

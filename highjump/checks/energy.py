@@ -18,8 +18,9 @@ generator work, not in the balance.
 Quadrature consistent with RK4: the powers are evaluated at the four stage points of every
 step and combined with the step's weights (h/6, h/3, h/3, h/6), which is exact to the
 integrator's own order. The stage points need the contact anchors in force during each step:
-`replay_anchors` recomputes them with `forces.update_anchors`, and the budget checks that the
-replay gives back the recorded auxiliaries and the next stored state (it raises otherwise).
+the histories carry them (or `replay_anchors` recomputes them with `forces.update_anchors`),
+and the budget checks that the replay gives back the recorded auxiliaries and the next stored
+state (it raises otherwise).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from highjump.runtime.dynamics import (
     AUX_DAMPER_RATES,
     CONTACT_INPUT,
     JOINT_Q,
+    N_AUX,
     N_GEN,
     N_STATE,
     NQ,
@@ -45,6 +47,8 @@ from highjump.runtime.dynamics import (
     new_work_arrays,
     rhs,
 )
+from highjump.runtime.integrator import Stages
+from highjump.runtime.simulation import _landing_point, _landing_step
 
 # columns of a power row (W): generators, prescribed joints (eom.PRESCRIBED_JOINTS order),
 # toe, heel, wobbling dampers, joint-torque effects, then the CC dampers (not on the skeleton)
@@ -187,7 +191,7 @@ def energy_budget(sim, controls, histories: dict, quadrature: str = "rk4") -> En
     def powers(t_s, y, work, dy, out):
         return _powers(t_s, y, packed, controls, work, cc_damping, dy, out)
 
-    h, stage_p = stage_values(sim, histories, powers, N_POWER)
+    h, stage_p = stage_values(sim, histories, powers, N_POWER, controls)
     works = integrate(h, stage_p, quadrature)
 
     r = np.zeros(max(len(eom.PRESCRIBED), 1))
@@ -217,12 +221,17 @@ def energy_budget(sim, controls, histories: dict, quadrature: str = "rk4") -> En
         quadrature=quadrature)
 
 
-def stage_values(sim, histories: dict, evaluate, n_out: int):
+def stage_values(sim, histories: dict, evaluate, n_out: int, controls=None):
     """`evaluate(t, y, work, dy, out)` (fills `out`, n_out values, and `dy` with rhs's
-    derivative) at the four RK4 stage points of every stored step, with the contact anchors
+    derivative; controls: the run's feasible controls, which it evaluates the right-hand side
+    with) at the four RK4 stage points of every stored step, with the contact anchors
     in force during it; checks that the replay gives back the recorded auxiliaries and the
     next stored state. Returns (step h, values (n_steps + 1, 4, n_out)); the last row holds
-    the end state's values at stage 0 only."""
+    the end state's values at stage 0 only.
+
+    A step the simulator took again in substeps (a contact event, highjump.runtime.simulation)
+    is replayed the same way: its row holds the value at its start at stage 0 and, at stages
+    1-3, the value with which RK4's weights give its substeps' integral."""
     if np.any(histories.get("interpolated", False)):
         raise ValueError("a stage quadrature (energy budget, rotation sources) replays the "
                          "run's RK4 steps, and this run has hybrid (RKC2) steps with "
@@ -232,30 +241,82 @@ def stage_values(sim, histories: dict, evaluate, n_out: int):
         raise ValueError("a stage quadrature needs at least one integration step of histories")
     model = sim.model
     saved = model.anchors.copy()
-    anchors = replay_anchors(sim, t, state)
+    anchors = histories["anchor"] if "anchor" in histories else replay_anchors(sim, t, state)
     work = new_work_arrays()
     h = float(t[1] - t[0])
     n_steps = len(t) - 1
     values = np.zeros((n_steps + 1, 4, n_out))
-    k = np.zeros((4, N_STATE))
-    tmp = np.zeros(N_STATE)
+    locate = getattr(getattr(sim, "scheme", None), "locate_landings", False)
     try:
         for n in range(n_steps + 1):
             model.anchors[:] = anchors[n]
-            evaluate(t[n], state[n], work, k[0], values[n, 0])
+            k0 = np.zeros(N_STATE)
+            evaluate(t[n], state[n], work, k0, values[n, 0])
             _check(np.allclose(work[-1], aux[n], rtol=1e-9, atol=1e-9), n,
                    "the recorded forces, torques and activations")
             if n == n_steps:
                 break
-            for s, (c, dt) in enumerate(((0.5, 0.5), (0.5, 0.5), (1.0, 1.0)), start=1):
-                np.add(state[n], c * h * k[s - 1], out=tmp)
-                evaluate(t[n] + dt * h, tmp, work, k[s], values[n, s])
-            step = state[n] + h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
-            _check(np.allclose(step, state[n + 1], rtol=1e-9, atol=1e-12), n,
-                   "the next stored state")
+            step = _rk4_stages(evaluate, t[n], state[n], h, k0, values[n], work)
+            if locate and controls is not None and not _same_state(step, state[n + 1]):
+                model.anchors[:] = anchors[n]
+                step, integral = _landing_parts(sim, evaluate, controls, t[n], state[n], h,
+                                                step, k0, n_out, work)
+                values[n, 1:] = (integral - values[n, 0] / 6.0) * 6.0 / 5.0
+            _check(_same_state(step, state[n + 1]), n, "the next stored state")
     finally:
         model.anchors[:] = saved
     return h, values
+
+
+def _same_state(a, b) -> bool:
+    return bool(np.allclose(a, b, rtol=1e-9, atol=1e-12))
+
+
+def _rk4_stages(evaluate, t, y, h, k0, out, work):
+    """One RK4 step from (t, y) whose first derivative is k0: the stages' values into out
+    (4, n_out; out[0] is left as it is), returns the step's end state."""
+    k = np.zeros((4, N_STATE))
+    k[0] = k0
+    tmp = np.zeros(N_STATE)
+    for s, c in enumerate((0.5, 0.5, 1.0), start=1):
+        np.add(y, c * h * k[s - 1], out=tmp)
+        evaluate(t + c * h, tmp, work, k[s], out[s])
+    return y + h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
+
+
+def _landing_parts(sim, evaluate, controls, t, y, h, y_plain, k0, n_out, work):
+    """A step the simulator split at a landing (simulation._landing_step), replayed: (end
+    state, the values' integral over the step / h). y_plain: the unsplit step's end state."""
+    model = sim.model
+    packed = model.packed()
+    r, kin0, kin1 = np.zeros(max(len(eom.PRESCRIBED), 1)), np.zeros(8), np.zeros(8)
+    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], model.prescribed.at(t), model.p, kin0)
+    eom.contact_kinematics(y_plain[:NQ], y_plain[NQ:2 * NQ], model.prescribed.at(t + h),
+                           model.p, kin1)
+    c = _landing_point(model.anchors, kin0, kin1)
+    if c < 0:
+        return y_plain, np.zeros(n_out)  # no landing: the caller's check reports it
+    before = model.anchors.copy()
+    _, tau = _landing_step(t, y, y_plain.copy(), h, c, packed, controls, new_work_arrays(),
+                           Stages(N_STATE).arrays(), np.zeros(N_AUX), r, kin0)
+    landed = model.anchors.copy()
+    stage = np.zeros((4, n_out))
+    model.anchors[:] = before
+    stage[0] = _values_at(evaluate, t, y, work, n_out)
+    mid = _rk4_stages(evaluate, t, y, tau, k0, stage, work)
+    integral = tau * (RK4_WEIGHTS @ stage)
+    model.anchors[:] = landed
+    k = np.zeros(N_STATE)
+    evaluate(t + tau, mid, work, k, stage[0])
+    end = _rk4_stages(evaluate, t + tau, mid, h - tau, k, stage, work)
+    integral += (h - tau) * (RK4_WEIGHTS @ stage)
+    return end, integral / h
+
+
+def _values_at(evaluate, t, y, work, n_out):
+    out = np.zeros(n_out)
+    evaluate(t, y, work, np.zeros(N_STATE), out)
+    return out
 
 
 def integrate(h: float, values: np.ndarray, quadrature: str = "rk4") -> np.ndarray:

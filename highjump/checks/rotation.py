@@ -81,7 +81,7 @@ def rotation_sources(sim, controls, histories: dict) -> RotationSources:
     def moments(t_s, y, work, dy, out):
         return _moments(t_s, y, packed, controls, work, dy, out)
 
-    h, values = stage_values(sim, histories, moments, len(TERMS))
+    h, values = stage_values(sim, histories, moments, len(TERMS), controls)
     totals = integrate(h, values)
     t, state = histories["time_s"], histories["state"]
     ends = []

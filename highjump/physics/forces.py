@@ -10,7 +10,11 @@ dragged along, so sliding dissipates instead of storing energy). Both are passiv
 springs depend on position only, the damper and sliding only take energy out.
 
     d  = -y,  Fy = max(0, kv d (1 + (d / d_s)^2) - cv d y'),
-    Fx = clip(-kh (x - x0) - ch x', -mu Fy, mu Fy).
+    Fx = clip(-kh clip(x - x0, -mu Fy / kh, mu Fy / kh) - ch x', -mu Fy, mu Fy),
+
+the anchor x0 dragged between steps to within the spring's reach mu Fy / kh (the inner clip
+makes the stages inside a step see that dragged anchor), and set where the point crossed the
+ground when it lands.
 
 A linear pad (d_s infinite) rebounded off the heel within 10 ms of heel strike while the toe
 was still 5 cm up; a smooth tanh clip released, at high load, spring energy stored at low
@@ -40,11 +44,30 @@ CONTACT_PARAMETERS = (
 )
 # wobbling parameter slots (one row per wobbling segment)
 WOB_K, WOB_K3, WOB_C = range(3)
+# a landing point is anchored at most this far back along its path (above the largest step)
+LANDING_LOOKBACK_S = 0.001
+
+
+@njit(cache=True)
+def landing_x(x, y, vx, vy):
+    """Where a point now at depth -y crossed the ground, back along its velocity (linear; at
+    most LANDING_LOOKBACK_S back, and x itself if it is not moving down)."""
+    if vy >= 0.0:
+        return x
+    return x - vx * min(y / vy, LANDING_LOOKBACK_S)
 
 
 @njit(cache=True)
 def point_contact(y, x, vx, vy, anchor_x, kv, cv, kh, ch, mu, d_stiff):
-    """(Fx, Fy) on one foot point; anchor_x is NaN until the point has touched down."""
+    """(Fx, Fy) on one foot point; anchor_x is NaN until the point has touched down.
+
+    The anchor is the contact's memory and moves only between steps (update_anchors). So that
+    a step's stages see the anchor the point has dragged since the step began, the spring's
+    stretch is held within its reach mu Fy / kh here, and a point that landed during the step
+    is anchored where it crossed the ground (landing_x). Without both, the step's result
+    depended on where its end fell: first-order error while a point slides, and a landing
+    step with no spring (session 22, README Step convergence).
+    """
     if y >= 0.0:
         return 0.0, 0.0
     depth = -y
@@ -52,8 +75,11 @@ def point_contact(y, x, vx, vy, anchor_x, kv, cv, kh, ch, mu, d_stiff):
     fy = kv * depth * (1.0 + ratio * ratio) - cv * depth * vy
     if fy <= 0.0:
         return 0.0, 0.0
-    stretch = 0.0 if math.isnan(anchor_x) else x - anchor_x
+    if math.isnan(anchor_x):
+        anchor_x = landing_x(x, y, vx, vy)
     limit = mu * fy
+    reach = limit / kh
+    stretch = min(max(x - anchor_x, -reach), reach)
     fx = min(max(-kh * stretch - ch * vx, -limit), limit)  # Coulomb limit
     return fx, fy
 
@@ -95,7 +121,8 @@ def update_anchors(kin, anchors, contact, f):
     for c in range(2):
         if kin[4 * c + 1] < 0.0:
             if math.isnan(anchors[c]):
-                anchors[c] = kin[4 * c]
+                anchors[c] = landing_x(kin[4 * c], kin[4 * c + 1], kin[4 * c + 2],
+                                       kin[4 * c + 3])
         else:
             anchors[c] = np.nan
     contact_forces(kin, anchors, contact, f)

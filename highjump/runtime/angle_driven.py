@@ -21,7 +21,12 @@ from highjump.generated import angle_driven as ad
 from highjump.generated import full
 from highjump.physics import forces, prescribed
 from highjump.physics.prescribed import PrescribedMotion
-from highjump.runtime.simulation import DEFAULT_MAX_DEPTH_M, DEFAULT_MAX_TIME_S, DEFAULT_STEP_S
+from highjump.runtime.simulation import (
+    DEFAULT_MAX_DEPTH_M,
+    DEFAULT_MAX_TIME_S,
+    DEFAULT_STEP_S,
+    _landing_point,
+)
 from highjump.runtime.takeoff import (
     LIFTOFF_ITERATIONS,
     NO_TAKEOFF,
@@ -63,6 +68,69 @@ def rhs(t, y, dy, p, contact, wobble, anchors, breaks, coefs, n_pieces, work):
 
 
 @njit(cache=True)
+def _rk4(t, y, h, p, contact, wobble, anchors, breaks, coefs, n_pieces, work, stages,
+         force_out):
+    """One RK4 step of rhs from (t, y) by h, in place; force_out gets the contact forces at
+    (t, y). False if a stage failed."""
+    k1, k2, k3, k4, tmp = stages
+    n_state = y.shape[0]
+    ok = rhs(t, y, k1, p, contact, wobble, anchors, breaks, coefs, n_pieces, work)
+    force_out[:] = work[3][_CONTACT_IN:_CONTACT_IN + 4]
+    for i in range(n_state):
+        tmp[i] = y[i] + 0.5 * h * k1[i]
+    ok &= rhs(t + 0.5 * h, tmp, k2, p, contact, wobble, anchors, breaks, coefs, n_pieces,
+              work)
+    for i in range(n_state):
+        tmp[i] = y[i] + 0.5 * h * k2[i]
+    ok &= rhs(t + 0.5 * h, tmp, k3, p, contact, wobble, anchors, breaks, coefs, n_pieces,
+              work)
+    for i in range(n_state):
+        tmp[i] = y[i] + h * k3[i]
+    ok &= rhs(t + h, tmp, k4, p, contact, wobble, anchors, breaks, coefs, n_pieces, work)
+    for i in range(n_state):
+        y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return ok
+
+
+@njit(cache=True)
+def _landing_step(t, y_start, y, dt, c, p, contact, wobble, anchors, breaks, coefs, n_pieces,
+                  work, stages, scratch):
+    """The step in which foot point c lands, split at the landing
+    (highjump.runtime.simulation._landing_step, whose search this repeats on this model's
+    right-hand side), into y. False if a stage failed."""
+    r, kin = work[2], work[4]
+    force = np.empty(4)
+    prescribed.evaluate_all(breaks, coefs, n_pieces, t, r)
+    ad.contact_kinematics(y_start[:NQ], y_start[NQ:], r, p, scratch)
+    h0 = scratch[4 * c + 1]
+    prescribed.evaluate_all(breaks, coefs, n_pieces, t + dt, r)
+    ad.contact_kinematics(y[:NQ], y[NQ:], r, p, scratch)
+    lo, hi = 0.0, dt
+    tau = dt * h0 / (h0 - scratch[4 * c + 1])
+    tau_state = dt
+    ok = True
+    for _ in range(LIFTOFF_ITERATIONS):
+        if not lo < tau < hi:
+            tau = 0.5 * (lo + hi)
+        y[:] = y_start
+        ok = _rk4(t, y, tau, p, contact, wobble, anchors, breaks, coefs, n_pieces, work, stages,
+                  force)
+        tau_state = tau
+        prescribed.evaluate_all(breaks, coefs, n_pieces, t + tau, r)
+        ad.contact_kinematics(y[:NQ], y[NQ:], r, p, scratch)
+        tau, lo, hi, done = liftoff_newton(tau, -scratch[4 * c + 1], -scratch[4 * c + 3], lo,
+                                           hi)
+        if done or not ok:
+            break
+    anchors[c] = scratch[4 * c]
+    ok &= _rk4(t + tau_state, y, dt - tau_state, p, contact, wobble, anchors, breaks, coefs,
+               n_pieces, work, stages, force)
+    prescribed.evaluate_all(breaks, coefs, n_pieces, t + dt, r)
+    ad.contact_kinematics(y[:NQ], y[NQ:], r, p, kin)
+    return ok
+
+
+@njit(cache=True)
 def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, breaks, coefs,
                n_pieces, max_depth, hist_y, hist_force, hist_anchor, n_confirm):
     """RK4 from t0 by dt (negative: backwards) for up to n_max steps. Returns (status, step of
@@ -74,8 +142,10 @@ def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, b
     n_state = y.shape[0]
     work = (np.zeros((NQ, NQ)), np.zeros(NQ), np.zeros(breaks.shape[0] * 3),
             np.zeros(len(ad.INPUTS)), np.zeros(8))
-    k1, k2, k3, k4 = np.zeros(n_state), np.zeros(n_state), np.zeros(n_state), np.zeros(n_state)
-    tmp = np.zeros(n_state)
+    stages = (np.zeros(n_state), np.zeros(n_state), np.zeros(n_state), np.zeros(n_state),
+              np.zeros(n_state))
+    force_start = np.empty(4)  # the contact forces at the step's start (histories)
+    y_start, kin_start = np.empty(n_state), np.empty(8)
     f = np.empty(4)
     kin, r = work[4], work[2]
     status, takeoff, candidate, n = NO_TAKEOFF, -1, -1, 0
@@ -83,21 +153,19 @@ def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, b
     while n < n_max:
         t = t0 + n * dt
         hist_anchor[n, 0], hist_anchor[n, 1] = anchors[0], anchors[1]
-        ok = rhs(t, y, k1, p, contact, wobble, anchors, breaks, coefs, n_pieces, work)
-        hist_force[n] = work[3][_CONTACT_IN:_CONTACT_IN + 4]
-        for i in range(n_state):
-            tmp[i] = y[i] + 0.5 * dt * k1[i]
-        ok &= rhs(t + 0.5 * dt, tmp, k2, p, contact, wobble, anchors, breaks, coefs,
-                  n_pieces, work)
-        for i in range(n_state):
-            tmp[i] = y[i] + 0.5 * dt * k2[i]
-        ok &= rhs(t + 0.5 * dt, tmp, k3, p, contact, wobble, anchors, breaks, coefs,
-                  n_pieces, work)
-        for i in range(n_state):
-            tmp[i] = y[i] + dt * k3[i]
-        ok &= rhs(t + dt, tmp, k4, p, contact, wobble, anchors, breaks, coefs, n_pieces, work)
-        for i in range(n_state):
-            y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        y_start[:] = y
+        ok = _rk4(t, y, dt, p, contact, wobble, anchors, breaks, coefs, n_pieces, work, stages,
+                  force_start)
+        hist_force[n] = force_start
+        if ok and dt > 0.0:  # a landing: the step split there, as the torque-driven model's
+            prescribed.evaluate_all(breaks, coefs, n_pieces, t, r)
+            ad.contact_kinematics(y_start[:NQ], y_start[NQ:], r, p, kin_start)
+            prescribed.evaluate_all(breaks, coefs, n_pieces, t + dt, r)
+            ad.contact_kinematics(y[:NQ], y[NQ:], r, p, kin)
+            c = _landing_point(anchors, kin_start, kin)
+            if c >= 0:
+                ok = _landing_step(t, y_start, y, dt, c, p, contact, wobble, anchors, breaks,
+                                   coefs, n_pieces, work, stages, kin_start)
         n += 1
         hist_y[n] = y
         if not ok:
@@ -129,7 +197,8 @@ def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, b
         takeoff, status = candidate, TAKEOFF
     # the forces at the last state complete the histories
     hist_anchor[n, 0], hist_anchor[n, 1] = anchors[0], anchors[1]
-    rhs(t0 + n * dt, y, k1, p, contact, wobble, anchors, breaks, coefs, n_pieces, work)
+    rhs(t0 + n * dt, y, stages[0], p, contact, wobble, anchors, breaks, coefs, n_pieces,
+        work)
     hist_force[n] = work[3][_CONTACT_IN:_CONTACT_IN + 4]
     return status, takeoff, n
 

@@ -142,18 +142,22 @@ class StepScheme:
     """How a Simulator steps (module docstring). coarse: fine steps an RKC2 step covers (1: RK4
     only); stages: its stages; quiet_steps: fine steps in a row without a contact event before
     a coarse step is tried; force_change_n: largest change of the total vertical ground force
-    over one fine step that still counts as quiet."""
+    over one fine step that still counts as quiet; locate_landings: a step in which a foot
+    point lands is split at the landing (highjump.runtime.simulation._landing_step)."""
 
     name: str
     coarse: int = 1
     stages: int = 2
     quiet_steps: int = 0
     force_change_n: float = 0.0
+    locate_landings: bool = True
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(settings [coarse, quiet_steps, force_change_n], RKC coefficients) for the kernels."""
+        """(settings [coarse, quiet_steps, force_change_n, locate_landings], RKC
+        coefficients) for the kernels."""
         coef = rkc_coefficients(max(self.stages, 2))[0]
-        return np.array([self.coarse, self.quiet_steps, self.force_change_n], dtype=float), coef
+        return np.array([self.coarse, self.quiet_steps, self.force_change_n,
+                         float(self.locate_landings)], dtype=float), coef
 
 
 # hybrid: measured on the shipped standard match and Opt 1-4 against RK4 at 0.05 ms (README)

@@ -22,6 +22,7 @@ from highjump.runtime.model import ModelArrays
 from highjump.runtime.prefix_cache import StoredRun, TrajectoryCache, model_signature
 from highjump.runtime.takeoff import (  # noqa: F401 (STATUS codes and results: the API)
     FREE_FOOT_DOWN,
+    LIFTOFF_ITERATIONS,
     N_TAKEOFF_OUTPUTS,
     NO_TAKEOFF,
     NOT_FINITE,
@@ -33,6 +34,7 @@ from highjump.runtime.takeoff import (  # noqa: F401 (STATUS codes and results: 
     confirmation_steps,
     contact_peaks,
     flight_extrapolated_max,
+    liftoff_newton,
     takeoff_outputs,
     takeoff_result,
 )
@@ -75,6 +77,59 @@ def _after_step(y, model, t1, max_depth, r, kin, free_foot):
     if free_foot[0] < 0.0 or free_foot[1] < 0.0:
         return FREE_FOOT_DOWN
     return -1
+
+
+@njit(cache=True)
+def _landing_point(anchors, kin_start, kin_end):
+    """The foot point that landed during a step (out of the ground, no anchor, at its start;
+    in it at its end): 0 toe, 1 heel, the first to cross if both did; -1 if none."""
+    first, first_share = -1, 2.0
+    for c in range(2):
+        y0, y1 = kin_start[4 * c + 1], kin_end[4 * c + 1]
+        if math.isnan(anchors[c]) and y1 < 0.0:
+            share = y0 / (y0 - y1) if y0 > 0.0 else 0.0  # the chord's crossing
+            if share < first_share:
+                first, first_share = c, share
+    return first
+
+
+@njit(cache=True)
+def _landing_step(t, y_start, y, dt, c, model, controls, work, stages, aux, r, kin):
+    """The step from (t, y_start) in which foot point c lands, taken again in two RK4 steps
+    split at the landing instant, into y: the instant by a bracketed Newton iteration on the
+    point's height (takeoff.liftoff_newton, the state an RK4 step from the start, as the
+    liftoff's), the point anchored there, then the rest of the step. Across the landing the
+    pad's force and its rate start from zero, a kink RK4 integrates at second order only
+    (the landing step carried most of a takeoff's angular-momentum error; session 22, README
+    Step convergence); split there, both parts are smooth, and the takeoff stays a smooth
+    function of the controls (a refinement triggered by the event would jump where the
+    landing moves from one step to the next). Returns (False if a stage failed, the
+    landing's time from the step's start)."""
+    anchors = model.anchors
+    lo, hi = 0.0, dt  # out of the ground at lo, in it at hi
+    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
+    eom.contact_kinematics(y_start[:NQ], y_start[NQ:2 * NQ], r, model.p, kin)
+    h0 = kin[4 * c + 1]
+    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t + dt, r)
+    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin)
+    tau = dt * h0 / (h0 - kin[4 * c + 1])
+    tau_state = dt
+    ok = True
+    for _ in range(LIFTOFF_ITERATIONS):
+        if not lo < tau < hi:
+            tau = 0.5 * (lo + hi)
+        y[:] = y_start
+        ok = rk4_step(t, y, tau, model, controls, work, stages, aux)
+        tau_state = tau
+        prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t + tau, r)
+        eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin)
+        # (the height's sign turned: a landing is a liftoff run backwards)
+        tau, lo, hi, done = liftoff_newton(tau, -kin[4 * c + 1], -kin[4 * c + 3], lo, hi)
+        if done or not ok:
+            break
+    anchors[c] = kin[4 * c]
+    ok &= rk4_step(t + tau_state, y, dt - tau_state, model, controls, work, stages, aux)
+    return ok, tau_state
 
 
 @njit(cache=True)
@@ -145,6 +200,9 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     before = np.empty(2)
     y_start = np.empty(y.shape[0])
     coarse, quiet_needed, force_change = int(scheme[0]), scheme[1], scheme[2]
+    locate_landings = scheme[3] > 0.0
+    aux_scratch = np.empty(hist_aux.shape[1])
+    kin_end = np.empty(8)
     quiet, fy_last = hist_ctl[n0, 0], hist_ctl[n0, 1]
     max_steps = hist_y.shape[0] - 1
     n_confirm = confirmation_steps(dt)
@@ -195,6 +253,7 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
             anchors[0], anchors[1] = before[0], before[1]
             quiet = quiet_needed - coarse
             known = stages_ok  # stages[0]: the right-hand side at the start, kept
+        y_start[:] = y
         ok = rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n], known)
         known = False
         if not ok:
@@ -205,6 +264,22 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
         if status >= 0:
             return status, n + 1
         before[0], before[1] = anchors[0], anchors[1]
+        if locate_landings:
+            kin_end[:] = kin
+            prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
+            eom.contact_kinematics(y_start[:NQ], y_start[NQ:2 * NQ], r, model.p, kin)
+            c = _landing_point(anchors, kin, kin_end)
+            kin[:] = kin_end
+            if c >= 0:
+                ok, _ = _landing_step(t, y_start, y, dt, c, model, controls, work, stages,
+                                      aux_scratch, r, kin)
+                if not ok:
+                    hist_y[n + 1] = np.nan
+                    return NOT_POSITIVE_DEFINITE, n + 1
+                hist_y[n + 1] = y
+                status = _after_step(y, model, t + dt, max_depth, r, kin, free_foot)
+                if status >= 0:
+                    return status, n + 1
         in_ground = forces.update_anchors(kin, anchors, contact, f)
         if in_ground:
             candidate = -1
@@ -385,7 +460,8 @@ class Simulator:
     def _histories(self, n: int) -> dict:
         t = np.arange(n + 1) * self.step_s
         out = {"time_s": t, "state": self.hist_y[: n + 1].copy(),
-               "aux": self.hist_aux[: n + 1].copy()}
+               "aux": self.hist_aux[: n + 1].copy(),
+               "anchor": self.hist_anchor[: n + 1].copy()}
         if self.scheme.coarse > 1:  # rows inside a coarse step: interpolated (see the kernel)
             inside = np.isnan(self.hist_ctl[: n + 1, 0])
             out["interpolated"] = inside
