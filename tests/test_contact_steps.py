@@ -44,7 +44,9 @@ def test_the_spring_is_held_within_its_reach_and_the_damper_still_acts():
 def test_a_landing_point_is_anchored_where_it_crossed_the_ground():
     # 2 mm deep, falling at 2 m/s: it crossed 1 ms ago, 3 mm behind at 3 m/s forward
     assert forces.landing_x(0.1, -0.002, 3.0, -2.0) == pytest.approx(0.097)
-    assert forces.landing_x(0.1, -0.002, 3.0, 0.5) == 0.1  # not moving down: where it is
+    # not moving down (landed and rising within a step): as far back as the grazing limit
+    assert forces.landing_x(0.1, -0.002, 3.0, 0.5) == pytest.approx(
+        0.1 - 3.0 * forces.LANDING_LOOKBACK_S)
     # grazing (crossed more than LANDING_LOOKBACK_S ago by its velocity): looks back that far
     assert forces.landing_x(0.1, -0.002, 3.0, -0.2) == pytest.approx(
         0.1 - 3.0 * forces.LANDING_LOOKBACK_S)

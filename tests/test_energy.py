@@ -9,7 +9,7 @@ import pytest
 
 from derive.model import SEGMENTS
 from highjump.api import load_simulator
-from highjump.checks.energy import energy_budget, replay_anchors
+from highjump.checks.energy import energy_budget
 from highjump.effects import EffectSet
 from highjump.generated import full as eom
 from highjump.physics import forces
@@ -27,6 +27,7 @@ def _free_run(sim, controls, y, duration_s=0.15):
     switched-off ground), in the layout of Simulator.run's histories."""
     model, h = sim.model, sim.step_s
     y = y.copy()
+    model.anchors[:] = 0.0  # (no force from a switched-off ground; no landing to locate)
     packed, work, stages = model.packed(), new_work_arrays(), Stages(N_STATE).arrays()
     n = int(round(duration_s / h))
     hist_y, hist_aux = np.zeros((n + 1, N_STATE)), np.zeros((n + 1, N_AUX))
@@ -36,7 +37,8 @@ def _free_run(sim, controls, y, duration_s=0.15):
     hist_y[n] = y
     rhs(n * h, y, np.zeros(N_STATE), packed, controls, work)
     hist_aux[n] = work[-1]
-    return {"time_s": np.arange(n + 1) * h, "state": hist_y, "aux": hist_aux}
+    return {"time_s": np.arange(n + 1) * h, "state": hist_y, "aux": hist_aux,
+            "anchor": np.zeros((n + 1, 2))}
 
 
 @pytest.mark.parametrize("passive", [False, True], ids=["no passive", "passive limits"])
@@ -153,7 +155,7 @@ def test_prescribed_torques_equal_finite_difference_inverse_dynamics():
     x = load_activations(STARTING_GUESS_PATH)
     controls = sim.feasible_controls(x)
     hist = sim.run(x).histories
-    anchors = replay_anchors(sim, hist["time_s"], hist["state"])
+    anchors = hist["anchor"]
     model, packed, work = sim.model, sim.model.packed(), new_work_arrays()
     p = model.p
     par = dict(zip(eom.PARAMETERS, p, strict=True))

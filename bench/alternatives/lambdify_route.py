@@ -19,8 +19,10 @@ default), no dense output; between windows the anchors are updated by the projec
 `update_anchors` from the lambdified toe and heel kinematics, and the depth bound and the
 takeoff rule (both points out of the ground and neither moving down) are checked. The anchors
 are therefore the same piecewise-constant parameter as in the runtime and only the integrator
-differs: the route and the runtime integrate the same discrete-anchor model, which is what
-makes the reproduction check meaningful. Each window's `solve_ivp` starts with `first_step` set
+differs: the route and the runtime integrate the same discrete-anchor model (but for the
+runtime's split of a step in which a point lands, session 22: inside the route's window the
+force law anchors that point where it crossed the ground), which is what makes the
+reproduction check meaningful. Each window's `solve_ivp` starts with `first_step` set
 to the last full step of the window before, so an explicit method does not pay the initial
 step selection again; implicit methods (Radau, LSODA once stiff) do pay for a new
 finite-difference Jacobian and a restart at low order in every window: that is the price of

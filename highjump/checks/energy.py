@@ -18,9 +18,8 @@ generator work, not in the balance.
 Quadrature consistent with RK4: the powers are evaluated at the four stage points of every
 step and combined with the step's weights (h/6, h/3, h/3, h/6), which is exact to the
 integrator's own order. The stage points need the contact anchors in force during each step:
-the histories carry them (or `replay_anchors` recomputes them with `forces.update_anchors`),
-and the budget checks that the replay gives back the recorded auxiliaries and the next stored
-state (it raises otherwise).
+the histories carry them, and the budget checks that the replay gives back the recorded
+auxiliaries and the next stored state (it raises otherwise).
 """
 
 from __future__ import annotations
@@ -48,7 +47,7 @@ from highjump.runtime.dynamics import (
     rhs,
 )
 from highjump.runtime.integrator import Stages
-from highjump.runtime.simulation import _landing_point, _landing_step
+from highjump.runtime.simulation import _landing_step, landing_in_step
 
 # columns of a power row (W): generators, prescribed joints (eom.PRESCRIBED_JOINTS order),
 # toe, heel, wobbling dampers, joint-torque effects, then the CC dampers (not on the skeleton)
@@ -115,27 +114,6 @@ def _energies(t, y, model, r, body):
             spring += forces.wobbling_energy(y[WOBBLE_Q[w] + axis], wobble[w, forces.WOB_K],
                                              wobble[w, forces.WOB_K3])
     return body[_KE], body[_PE], spring
-
-
-def replay_anchors(sim, time_s: np.ndarray, state: np.ndarray) -> np.ndarray:
-    """Contact anchors (n, 2) in force during the step from each stored state, as
-    `Simulator.run` sets them: the heel anchored where it is at touchdown, then after each
-    step `forces.update_anchors` at the new state."""
-    model = sim.model
-    anchors = np.full(2, np.nan)
-    kin = np.zeros(8)
-    f = np.zeros(4)
-    eom.contact_kinematics(state[0, :NQ], state[0, NQ:2 * NQ], model.prescribed.at(time_s[0]),
-                           model.p, kin)
-    anchors[1] = kin[4]
-    out = np.empty((len(time_s), 2))
-    out[0] = anchors
-    for n in range(1, len(time_s)):
-        eom.contact_kinematics(state[n, :NQ], state[n, NQ:2 * NQ],
-                               model.prescribed.at(time_s[n]), model.p, kin)
-        forces.update_anchors(kin, anchors, model.contact, f)
-        out[n] = anchors
-    return out
 
 
 @dataclass
@@ -221,7 +199,7 @@ def energy_budget(sim, controls, histories: dict, quadrature: str = "rk4") -> En
         quadrature=quadrature)
 
 
-def stage_values(sim, histories: dict, evaluate, n_out: int, controls=None):
+def stage_values(sim, histories: dict, evaluate, n_out: int, controls):
     """`evaluate(t, y, work, dy, out)` (fills `out`, n_out values, and `dy` with rhs's
     derivative; controls: the run's feasible controls, which it evaluates the right-hand side
     with) at the four RK4 stage points of every stored step, with the contact anchors
@@ -241,7 +219,12 @@ def stage_values(sim, histories: dict, evaluate, n_out: int, controls=None):
         raise ValueError("a stage quadrature needs at least one integration step of histories")
     model = sim.model
     saved = model.anchors.copy()
-    anchors = histories["anchor"] if "anchor" in histories else replay_anchors(sim, t, state)
+    if "anchor" not in histories:
+        raise ValueError("a stage quadrature needs the contact anchors of every step "
+                         "(histories['anchor'], as Simulator.run keeps them)")
+    anchors = histories["anchor"]
+    packed = model.packed()
+    r, kin0, kin1 = np.zeros(max(len(eom.PRESCRIBED), 1)), np.zeros(8), np.zeros(8)
     work = new_work_arrays()
     h = float(t[1] - t[0])
     n_steps = len(t) - 1
@@ -257,10 +240,11 @@ def stage_values(sim, histories: dict, evaluate, n_out: int, controls=None):
             if n == n_steps:
                 break
             step = _rk4_stages(evaluate, t[n], state[n], h, k0, values[n], work)
-            if locate and controls is not None and not _same_state(step, state[n + 1]):
-                model.anchors[:] = anchors[n]
-                step, integral = _landing_parts(sim, evaluate, controls, t[n], state[n], h,
-                                                step, k0, n_out, work)
+            model.anchors[:] = anchors[n]
+            c = landing_in_step(t[n], h, state[n], step, packed, r, kin0, kin1) if locate else -1
+            if c >= 0:  # the simulator split this step at the landing: so does the replay
+                step, integral = _landing_parts(sim, evaluate, controls, c, t[n], state[n],
+                                                h, step, k0, n_out, work)
                 values[n, 1:] = (integral - values[n, 0] / 6.0) * 6.0 / 5.0
             _check(_same_state(step, state[n + 1]), n, "the next stored state")
     finally:
@@ -284,21 +268,14 @@ def _rk4_stages(evaluate, t, y, h, k0, out, work):
     return y + h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
 
 
-def _landing_parts(sim, evaluate, controls, t, y, h, y_plain, k0, n_out, work):
-    """A step the simulator split at a landing (simulation._landing_step), replayed: (end
-    state, the values' integral over the step / h). y_plain: the unsplit step's end state."""
+def _landing_parts(sim, evaluate, controls, c, t, y, h, y_plain, k0, n_out, work):
+    """A step the simulator split at point c's landing (simulation._landing_step), replayed:
+    (end state, the values' integral over the step / h). y_plain: the unsplit step's end."""
     model = sim.model
-    packed = model.packed()
-    r, kin0, kin1 = np.zeros(max(len(eom.PRESCRIBED), 1)), np.zeros(8), np.zeros(8)
-    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], model.prescribed.at(t), model.p, kin0)
-    eom.contact_kinematics(y_plain[:NQ], y_plain[NQ:2 * NQ], model.prescribed.at(t + h),
-                           model.p, kin1)
-    c = _landing_point(model.anchors, kin0, kin1)
-    if c < 0:
-        return y_plain, np.zeros(n_out)  # no landing: the caller's check reports it
     before = model.anchors.copy()
-    _, tau = _landing_step(t, y, y_plain.copy(), h, c, packed, controls, new_work_arrays(),
-                           Stages(N_STATE).arrays(), np.zeros(N_AUX), r, kin0)
+    _, tau = _landing_step(t, y, y_plain.copy(), h, c, model.packed(), controls,
+                           new_work_arrays(), _stages_at(t, y, k0), np.zeros(N_AUX),
+                           np.zeros(max(len(eom.PRESCRIBED), 1)), np.zeros(8))
     landed = model.anchors.copy()
     stage = np.zeros((4, n_out))
     model.anchors[:] = before
@@ -311,6 +288,14 @@ def _landing_parts(sim, evaluate, controls, t, y, h, y_plain, k0, n_out, work):
     end = _rk4_stages(evaluate, t + tau, mid, h - tau, k, stage, work)
     integral += (h - tau) * (RK4_WEIGHTS @ stage)
     return end, integral / h
+
+
+def _stages_at(t, y, k0):
+    """RK4 stage arrays whose first holds the right-hand side at (t, y), as _landing_step
+    takes them."""
+    stages = Stages(N_STATE).arrays()
+    stages[0][:] = k0
+    return stages
 
 
 def _values_at(evaluate, t, y, work, n_out):

@@ -7,7 +7,7 @@ so the force is continuous at touchdown and lift-off). Horizontal: spikes anchor
 where it lands; a spring-damper on its displacement from the anchor, limited by Coulomb
 friction (an elasto-plastic element: while the spring force would exceed mu Fy the anchor is
 dragged along, so sliding dissipates instead of storing energy). Both are passive: the
-springs depend on position only, the damper and sliding only take energy out.
+springs store what they are stretched by, the damper and sliding only take energy out.
 
     d  = -y,  Fy = max(0, kv d (1 + (d / d_s)^2) - cv d y'),
     Fx = clip(-kh clip(x - x0, -mu Fy / kh, mu Fy / kh) - ch x', -mu Fy, mu Fy),
@@ -51,9 +51,9 @@ LANDING_LOOKBACK_S = 0.001
 @njit(cache=True)
 def landing_x(x, y, vx, vy):
     """Where a point now at depth -y crossed the ground, back along its velocity (linear; at
-    most LANDING_LOOKBACK_S back, and x itself if it is not moving down)."""
-    if vy >= 0.0:
-        return x
+    most LANDING_LOOKBACK_S back, as far for a point not moving down)."""
+    if vy >= 0.0:  # (the limit as vy rises to zero: no jump in the force there)
+        return x - vx * LANDING_LOOKBACK_S
     return x - vx * min(y / vy, LANDING_LOOKBACK_S)
 
 

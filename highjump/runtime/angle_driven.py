@@ -4,8 +4,9 @@ position and angle and the wobbling masses free, the same contact law and wobbli
 It asks whether the recorded joint motion, fed through the model's passive mechanics (inertia,
 wobbling masses, foot-ground contact), gives the recorded mass-centre motion and angular
 momentum; no torque generator or activation takes part. Equations: highjump.generated.
-angle_driven (`make derive`); fixed-step RK4 at the matched simulator's step and its takeoff
-rule (highjump.runtime.simulation._integrate). A run that fails returns a flagged result.
+angle_driven (`make derive`); fixed-step RK4 at the matched simulator's step, a step in which
+a foot point lands split at the landing, and its takeoff rule (highjump.runtime.simulation).
+A run that fails returns a flagged result.
 """
 
 from __future__ import annotations

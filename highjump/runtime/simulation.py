@@ -81,8 +81,9 @@ def _after_step(y, model, t1, max_depth, r, kin, free_foot):
 
 @njit(cache=True)
 def _landing_point(anchors, kin_start, kin_end):
-    """The foot point that landed during a step (out of the ground, no anchor, at its start;
-    in it at its end): 0 toe, 1 heel, the first to cross if both did; -1 if none."""
+    """The foot point that landed during a step (no anchor at its start, in the ground at its
+    end): 0 toe, 1 heel, the first to cross by the chord if both did (only that one is
+    located); -1 if none."""
     first, first_share = -1, 2.0
     for c in range(2):
         y0, y1 = kin_start[4 * c + 1], kin_end[4 * c + 1]
@@ -94,17 +95,37 @@ def _landing_point(anchors, kin_start, kin_end):
 
 
 @njit(cache=True)
+def landing_in_step(t, dt, y_start, y, model, r, kin_start, kin_end):
+    """The foot point that landed in the RK4 step from (t, y_start) to (t + dt, y)
+    (_landing_point; -1 if none), with the model's anchors at the step's start. The
+    kinematics only when a point has no anchor (the start's only when one is in the ground
+    at the end)."""
+    anchors = model.anchors
+    if not (math.isnan(anchors[0]) or math.isnan(anchors[1])):
+        return -1
+    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t + dt, r)
+    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin_end)
+    if not ((math.isnan(anchors[0]) and kin_end[1] < 0.0)
+            or (math.isnan(anchors[1]) and kin_end[5] < 0.0)):
+        return -1
+    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
+    eom.contact_kinematics(y_start[:NQ], y_start[NQ:2 * NQ], r, model.p, kin_start)
+    return _landing_point(anchors, kin_start, kin_end)
+
+
+@njit(cache=True)
 def _landing_step(t, y_start, y, dt, c, model, controls, work, stages, aux, r, kin):
     """The step from (t, y_start) in which foot point c lands, taken again in two RK4 steps
     split at the landing instant, into y: the instant by a bracketed Newton iteration on the
     point's height (takeoff.liftoff_newton, the state an RK4 step from the start, as the
     liftoff's), the point anchored there, then the rest of the step. Across the landing the
-    pad's force and its rate start from zero, a kink RK4 integrates at second order only
+    pad's force starts from zero and its rate jumps, a kink RK4 integrates at second order only
     (the landing step carried most of a takeoff's angular-momentum error; session 22, README
     Step convergence); split there, both parts are smooth, and the takeoff stays a smooth
     function of the controls (a refinement triggered by the event would jump where the
-    landing moves from one step to the next). Returns (False if a stage failed, the
-    landing's time from the step's start)."""
+    landing moves from one step to the next). Takes stages[0] as the right-hand side at
+    (t, y_start), as rk4_step leaves it. Returns (False if a stage failed, the landing's time
+    from the step's start)."""
     anchors = model.anchors
     lo, hi = 0.0, dt  # out of the ground at lo, in it at hi
     prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
@@ -119,7 +140,7 @@ def _landing_step(t, y_start, y, dt, c, model, controls, work, stages, aux, r, k
         if not lo < tau < hi:
             tau = 0.5 * (lo + hi)
         y[:] = y_start
-        ok = rk4_step(t, y, tau, model, controls, work, stages, aux)
+        ok = rk4_step(t, y, tau, model, controls, work, stages, aux, True)
         tau_state = tau
         prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t + tau, r)
         eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin)
@@ -165,7 +186,8 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     the last step) to hist_ctl, so a later run can start from any stored step
     (highjump.runtime.prefix_cache).
 
-    scheme = StepScheme.arrays()[0]: with coarse = 1, RK4 at dt throughout. Otherwise (the
+    scheme = StepScheme.arrays()[0]: with coarse = 1, RK4 at dt throughout, a step in which a
+    foot point lands split at the landing (_landing_step; scheme[3] = 0: not). Otherwise (the
     hybrid) an RKC2 step (coef) over `coarse` steps is tried once `quiet_steps` fine steps in
     a row have changed no contact anchor (no point landing, lifting or sliding), no force
     law's regime (_same_regime: a generator slack or taut, a foot point's force zero or not)
@@ -254,8 +276,14 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
             quiet = quiet_needed - coarse
             known = stages_ok  # stages[0]: the right-hand side at the start, kept
         y_start[:] = y
+        before[0], before[1] = anchors[0], anchors[1]
         ok = rk4_step(t, y, dt, model, controls, work, stages, hist_aux[n], known)
         known = False
+        if ok and locate_landings:
+            c = landing_in_step(t, dt, y_start, y, model, r, kin, kin_end)
+            if c >= 0:
+                ok, _ = _landing_step(t, y_start, y, dt, c, model, controls, work, stages,
+                                      aux_scratch, r, kin)
         if not ok:
             hist_y[n + 1] = np.nan  # the step has no result (the solve left udot unset)
             return NOT_POSITIVE_DEFINITE, n + 1
@@ -263,23 +291,6 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
         status = _after_step(y, model, t + dt, max_depth, r, kin, free_foot)
         if status >= 0:
             return status, n + 1
-        before[0], before[1] = anchors[0], anchors[1]
-        if locate_landings:
-            kin_end[:] = kin
-            prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
-            eom.contact_kinematics(y_start[:NQ], y_start[NQ:2 * NQ], r, model.p, kin)
-            c = _landing_point(anchors, kin, kin_end)
-            kin[:] = kin_end
-            if c >= 0:
-                ok, _ = _landing_step(t, y_start, y, dt, c, model, controls, work, stages,
-                                      aux_scratch, r, kin)
-                if not ok:
-                    hist_y[n + 1] = np.nan
-                    return NOT_POSITIVE_DEFINITE, n + 1
-                hist_y[n + 1] = y
-                status = _after_step(y, model, t + dt, max_depth, r, kin, free_foot)
-                if status >= 0:
-                    return status, n + 1
         in_ground = forces.update_anchors(kin, anchors, contact, f)
         if in_ground:
             candidate = -1
