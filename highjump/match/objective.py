@@ -148,8 +148,14 @@ class MatchObjective:
             ground = (FAILED_SCORE if simulated is None
                       else 100.0 * float(np.sqrt(np.mean((simulated - recorded) ** 2))))
             diff = replace(diff, ground_force_pct=abs(ground))
+        # the limits over the contact: the rows before the liftoff and the liftoff itself (the
+        # last row is the end of the step the foot left in, up to a step later: a liftoff on
+        # a step's end moved the quick match's knee by 0.36 deg, its score by 0.32 %)
+        before = hist["time_s"] < result.contact_time_s
         pen = penalties(target, result.peak_height_m,
-                        {"knee": angles["knee"], "ankle": angles["ankle"]})
+                        {"knee": np.append(angles["knee"][before], result.knee_takeoff_deg),
+                         "ankle": np.append(angles["ankle"][before],
+                                            result.ankle_takeoff_deg)})
         value = -(diff.score_pct + sum(pen.values()))
         if not keep_histories:
             result.histories = {}
