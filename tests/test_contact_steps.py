@@ -14,7 +14,8 @@ from highjump.physics import forces
 from highjump.physics.activation import load_activations
 from highjump.runtime.dynamics import N_AUX, N_STATE, NQ, new_work_arrays
 from highjump.runtime.integrator import Stages, StepScheme, rk4_step
-from highjump.runtime.simulation import Simulator, _landing_point, _landing_step
+from highjump.runtime.landing import landing_point, landing_step
+from highjump.runtime.simulation import Simulator
 from highjump.studies.objectives import MatchedModel
 
 QUICK = Path(__file__).resolve().parents[1] / "docs" / "results" / "quick"
@@ -65,14 +66,14 @@ def test_a_landing_point_is_anchored_where_it_crossed_the_ground():
 def test_the_landing_point_is_the_first_to_cross():
     anchors = np.array([np.nan, np.nan])
     start = np.array([0.3, 0.01, 0, 0, 0.1, 0.03, 0, 0])
-    assert _landing_point(anchors, start, np.array([0.3, 0.005, 0, 0, 0.1, 0.01, 0, 0])) == -1
-    assert _landing_point(anchors, start, np.array([0.3, -0.01, 0, 0, 0.1, 0.01, 0, 0])) == 0
+    assert landing_point(anchors, start, np.array([0.3, 0.005, 0, 0, 0.1, 0.01, 0, 0])) == -1
+    assert landing_point(anchors, start, np.array([0.3, -0.01, 0, 0, 0.1, 0.01, 0, 0])) == 0
     # both cross: the toe halfway through the step, the heel at 3/4
-    assert _landing_point(anchors, start, np.array([0.3, -0.01, 0, 0, 0.1, -0.01, 0, 0])) == 0
+    assert landing_point(anchors, start, np.array([0.3, -0.01, 0, 0, 0.1, -0.01, 0, 0])) == 0
     # the heel at 1/4 of the step, the toe at 10/11
-    assert _landing_point(anchors, start, np.array([0.3, -0.001, 0, 0, 0.1, -0.09, 0, 0])) == 1
+    assert landing_point(anchors, start, np.array([0.3, -0.001, 0, 0, 0.1, -0.09, 0, 0])) == 1
     # a point already anchored does not land again
-    assert _landing_point(np.array([0.3, np.nan]), start,
+    assert landing_point(np.array([0.3, np.nan]), start,
                           np.array([0.3, -0.01, 0, 0, 0.1, 0.01, 0, 0])) == -1
 
 
@@ -131,7 +132,7 @@ def test_the_landing_step_is_split_at_the_landing(standard):
     plain = states[i0].copy()
     rk4_step(t, plain, h, packed, controls, work, stages, np.zeros(N_AUX))
     split = plain.copy()
-    ok, tau = _landing_step(t, states[i0].copy(), split, h, 0, packed, controls, work, stages,
+    ok, tau = landing_step(t, states[i0].copy(), split, h, 0, packed, controls, work, stages,
                             np.zeros(N_AUX), np.zeros(len(eom.PRESCRIBED)), np.zeros(8))
     assert ok and 0.0 < tau < h
     target = angular_momentum(states[i1])

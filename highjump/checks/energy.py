@@ -47,7 +47,7 @@ from highjump.runtime.dynamics import (
     rhs,
 )
 from highjump.runtime.integrator import Stages
-from highjump.runtime.simulation import _landing_step, landing_in_step
+from highjump.runtime.landing import landing_in_step, landing_step
 
 # columns of a power row (W): generators, prescribed joints (eom.PRESCRIBED_JOINTS order),
 # toe, heel, wobbling dampers, joint-torque effects, then the CC dampers (not on the skeleton)
@@ -269,11 +269,11 @@ def _rk4_stages(evaluate, t, y, h, k0, out, work):
 
 
 def _landing_parts(sim, evaluate, controls, c, t, y, h, y_plain, k0, n_out, work):
-    """A step the simulator split at point c's landing (simulation._landing_step), replayed:
+    """A step the simulator split at point c's landing (highjump.runtime.landing), replayed:
     (end state, the values' integral over the step / h). y_plain: the unsplit step's end."""
     model = sim.model
     before = model.anchors.copy()
-    _, tau = _landing_step(t, y, y_plain.copy(), h, c, model.packed(), controls,
+    _, tau = landing_step(t, y, y_plain.copy(), h, c, model.packed(), controls,
                            new_work_arrays(), _stages_at(t, y, k0), np.zeros(N_AUX),
                            np.zeros(max(len(eom.PRESCRIBED), 1)), np.zeros(8))
     landed = model.anchors.copy()
@@ -291,7 +291,7 @@ def _landing_parts(sim, evaluate, controls, c, t, y, h, y_plain, k0, n_out, work
 
 
 def _stages_at(t, y, k0):
-    """RK4 stage arrays whose first holds the right-hand side at (t, y), as _landing_step
+    """RK4 stage arrays whose first holds the right-hand side at (t, y), as landing_step
     takes them."""
     stages = Stages(N_STATE).arrays()
     stages[0][:] = k0

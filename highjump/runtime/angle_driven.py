@@ -22,11 +22,11 @@ from highjump.generated import angle_driven as ad
 from highjump.generated import full
 from highjump.physics import forces, prescribed
 from highjump.physics.prescribed import PrescribedMotion
+from highjump.runtime.landing import landing_point
 from highjump.runtime.simulation import (
     DEFAULT_MAX_DEPTH_M,
     DEFAULT_MAX_TIME_S,
     DEFAULT_STEP_S,
-    _landing_point,
 )
 from highjump.runtime.takeoff import (
     LIFTOFF_ITERATIONS,
@@ -97,7 +97,7 @@ def _rk4(t, y, h, p, contact, wobble, anchors, breaks, coefs, n_pieces, work, st
 def _landing_step(t, y_start, y, dt, c, p, contact, wobble, anchors, breaks, coefs, n_pieces,
                   work, stages, scratch):
     """The step in which foot point c lands, split at the landing
-    (highjump.runtime.simulation._landing_step, whose search this repeats on this model's
+    (highjump.runtime.landing.landing_step, whose search this repeats on this model's
     right-hand side), into y. False if a stage failed."""
     r, kin = work[2], work[4]
     force = np.empty(4)
@@ -163,7 +163,7 @@ def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, b
             ad.contact_kinematics(y_start[:NQ], y_start[NQ:], r, p, kin_start)
             prescribed.evaluate_all(breaks, coefs, n_pieces, t + dt, r)
             ad.contact_kinematics(y[:NQ], y[NQ:], r, p, kin)
-            c = _landing_point(anchors, kin_start, kin)
+            c = landing_point(anchors, kin_start, kin)
             if c >= 0:
                 ok = _landing_step(t, y_start, y, dt, c, p, contact, wobble, anchors, breaks,
                                    coefs, n_pieces, work, stages, kin_start)

@@ -143,7 +143,7 @@ class StepScheme:
     only); stages: its stages; quiet_steps: fine steps in a row without a contact event before
     a coarse step is tried; force_change_n: largest change of the total vertical ground force
     over one fine step that still counts as quiet; locate_landings: a step in which a foot
-    point lands is split at the landing (highjump.runtime.simulation._landing_step)."""
+    point lands is split at the landing (highjump.runtime.landing)."""
 
     name: str
     coarse: int = 1

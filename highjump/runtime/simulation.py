@@ -18,11 +18,11 @@ from highjump.physics import forces, prescribed
 from highjump.physics.activation import activation_levels
 from highjump.runtime.dynamics import N_AUX, N_STATE, NQ, Workspace, rhs
 from highjump.runtime.integrator import Stages, StepScheme, rk4_step, rkc_step, step_scheme
+from highjump.runtime.landing import landing_in_step, landing_step
 from highjump.runtime.model import ModelArrays
 from highjump.runtime.prefix_cache import StoredRun, TrajectoryCache, model_signature
 from highjump.runtime.takeoff import (  # noqa: F401 (STATUS codes and results: the API)
     FREE_FOOT_DOWN,
-    LIFTOFF_ITERATIONS,
     N_TAKEOFF_OUTPUTS,
     NO_TAKEOFF,
     NOT_FINITE,
@@ -34,7 +34,6 @@ from highjump.runtime.takeoff import (  # noqa: F401 (STATUS codes and results: 
     confirmation_steps,
     contact_peaks,
     flight_extrapolated_max,
-    liftoff_newton,
     takeoff_outputs,
     takeoff_result,
 )
@@ -80,80 +79,6 @@ def _after_step(y, model, t1, max_depth, r, kin, free_foot):
 
 
 @njit(cache=True)
-def _landing_point(anchors, kin_start, kin_end):
-    """The foot point that landed during a step (no anchor at its start, in the ground at its
-    end): 0 toe, 1 heel, the first to cross by the chord if both did (only that one is
-    located); -1 if none."""
-    first, first_share = -1, 2.0
-    for c in range(2):
-        y0, y1 = kin_start[4 * c + 1], kin_end[4 * c + 1]
-        if math.isnan(anchors[c]) and y1 < 0.0:
-            share = y0 / (y0 - y1) if y0 > 0.0 else 0.0  # the chord's crossing
-            if share < first_share:
-                first, first_share = c, share
-    return first
-
-
-@njit(cache=True)
-def landing_in_step(t, dt, y_start, y, model, r, kin_start, kin_end):
-    """The foot point that landed in the RK4 step from (t, y_start) to (t + dt, y)
-    (_landing_point; -1 if none), with the model's anchors at the step's start. The
-    kinematics only when a point has no anchor (the start's only when one is in the ground
-    at the end)."""
-    anchors = model.anchors
-    if not (math.isnan(anchors[0]) or math.isnan(anchors[1])):
-        return -1
-    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t + dt, r)
-    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin_end)
-    if not ((math.isnan(anchors[0]) and kin_end[1] < 0.0)
-            or (math.isnan(anchors[1]) and kin_end[5] < 0.0)):
-        return -1
-    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
-    eom.contact_kinematics(y_start[:NQ], y_start[NQ:2 * NQ], r, model.p, kin_start)
-    return _landing_point(anchors, kin_start, kin_end)
-
-
-@njit(cache=True)
-def _landing_step(t, y_start, y, dt, c, model, controls, work, stages, aux, r, kin):
-    """The step from (t, y_start) in which foot point c lands, taken again in two RK4 steps
-    split at the landing instant, into y: the instant by a bracketed Newton iteration on the
-    point's height (takeoff.liftoff_newton, the state an RK4 step from the start, as the
-    liftoff's), the point anchored there, then the rest of the step. Across the landing the
-    pad's force starts from zero and its rate jumps, a kink RK4 integrates at second order only
-    (the landing step carried most of a takeoff's angular-momentum error; session 22, README
-    Step convergence); split there, both parts are smooth, and the takeoff stays a smooth
-    function of the controls (a refinement triggered by the event would jump where the
-    landing moves from one step to the next). Takes stages[0] as the right-hand side at
-    (t, y_start), as rk4_step leaves it. Returns (False if a stage failed, the landing's time
-    from the step's start)."""
-    anchors = model.anchors
-    lo, hi = 0.0, dt  # out of the ground at lo, in it at hi
-    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
-    eom.contact_kinematics(y_start[:NQ], y_start[NQ:2 * NQ], r, model.p, kin)
-    h0 = kin[4 * c + 1]
-    prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t + dt, r)
-    eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin)
-    tau = dt * h0 / (h0 - kin[4 * c + 1])
-    tau_state = dt
-    ok = True
-    for _ in range(LIFTOFF_ITERATIONS):
-        if not lo < tau < hi:
-            tau = 0.5 * (lo + hi)
-        y[:] = y_start
-        ok = rk4_step(t, y, tau, model, controls, work, stages, aux, True)
-        tau_state = tau
-        prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t + tau, r)
-        eom.contact_kinematics(y[:NQ], y[NQ:2 * NQ], r, model.p, kin)
-        # (the height's sign turned: a landing is a liftoff run backwards)
-        tau, lo, hi, done = liftoff_newton(tau, -kin[4 * c + 1], -kin[4 * c + 3], lo, hi)
-        if done or not ok:
-            break
-    anchors[c] = kin[4 * c]
-    ok &= rk4_step(t + tau_state, y, dt - tau_state, model, controls, work, stages, aux)
-    return ok, tau_state
-
-
-@njit(cache=True)
 def _anchors_changed(before, anchors):
     """Whether a contact point landed, lifted or slid (its anchor set, released or moved)."""
     for c in range(2):
@@ -187,16 +112,16 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
     (highjump.runtime.prefix_cache).
 
     scheme = StepScheme.arrays()[0]: with coarse = 1, RK4 at dt throughout, a step in which a
-    foot point lands split at the landing (_landing_step; scheme[3] = 0: not). Otherwise (the
-    hybrid) an RKC2 step (coef) over `coarse` steps is tried once `quiet_steps` fine steps in
-    a row have changed no contact anchor (no point landing, lifting or sliding), no force
-    law's regime (_same_regime: a generator slack or taut, a foot point's force zero or not)
-    and moved the total vertical ground force by at most force_change_n each. A coarse step
+    foot point lands split at the landing (highjump.runtime.landing; scheme[3] = 0: not).
+    Otherwise (the hybrid) an RKC2 step (coef) over `coarse` steps is tried once `quiet_steps`
+    fine steps in a row have changed no contact anchor (no point landing, lifting or sliding),
+    no force law's regime (_same_regime: a generator slack or taut, a foot point's force zero or
+    not) and moved the total vertical ground force by at most force_change_n each. A coarse step
     after which an anchor or a regime would differ from its start (one right-hand side more at
     its end), or that fails, is undone and the same span taken by RK4 steps, so every contact
     event, every switch inside the force laws and the takeoff are resolved at dt. The rows
-    inside a coarse step hold the state interpolated linearly and the auxiliaries of its
-    start, and are marked NaN in hist_ctl: no later run starts from them.
+    inside a coarse step hold the state interpolated linearly and the auxiliaries of its start,
+    and are marked NaN in hist_ctl: no later run starts from them.
 
     Takeoff is the foot leaving the ground for good: the returned step is the end of the
     first step after which neither foot point is in the ground (both at or above it) and
@@ -282,8 +207,8 @@ def _step_until_takeoff(y, model, controls, dt, max_depth, work, stages, hist_y,
         if ok and locate_landings:
             c = landing_in_step(t, dt, y_start, y, model, r, kin, kin_end)
             if c >= 0:
-                ok, _ = _landing_step(t, y_start, y, dt, c, model, controls, work, stages,
-                                      aux_scratch, r, kin)
+                ok, _ = landing_step(t, y_start, y, dt, c, model, controls, work, stages,
+                                     aux_scratch, r, kin)
         if not ok:
             hist_y[n + 1] = np.nan  # the step has no result (the solve left udot unset)
             return NOT_POSITIVE_DEFINITE, n + 1
