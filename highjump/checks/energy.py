@@ -207,9 +207,9 @@ def stage_values(sim, histories: dict, evaluate, n_out: int, controls):
     next stored state. Returns (step h, values (n_steps + 1, 4, n_out)); the last row holds
     the end state's values at stage 0 only.
 
-    A step the simulator took again in substeps (a contact event, highjump.runtime.simulation)
-    is replayed the same way: its row holds the value at its start at stage 0 and, at stages
-    1-3, the value with which RK4's weights give its substeps' integral."""
+    A step the simulator split at a landing (highjump.runtime.landing) is replayed the same
+    way: its row holds the value at its start at stage 0 and, at stages 1-3, the value with
+    which RK4's weights give the two parts' integral."""
     if np.any(histories.get("interpolated", False)):
         raise ValueError("a stage quadrature (energy budget, rotation sources) replays the "
                          "run's RK4 steps, and this run has hybrid (RKC2) steps with "
@@ -229,7 +229,7 @@ def stage_values(sim, histories: dict, evaluate, n_out: int, controls):
     h = float(t[1] - t[0])
     n_steps = len(t) - 1
     values = np.zeros((n_steps + 1, 4, n_out))
-    locate = getattr(getattr(sim, "scheme", None), "locate_landings", False)
+    locate = sim.scheme.locate_landings
     try:
         for n in range(n_steps + 1):
             model.anchors[:] = anchors[n]
@@ -240,11 +240,10 @@ def stage_values(sim, histories: dict, evaluate, n_out: int, controls):
             if n == n_steps:
                 break
             step = _rk4_stages(evaluate, t[n], state[n], h, k0, values[n], work)
-            model.anchors[:] = anchors[n]
             c = landing_in_step(t[n], h, state[n], step, packed, r, kin0, kin1) if locate else -1
             if c >= 0:  # the simulator split this step at the landing: so does the replay
-                step, integral = _landing_parts(sim, evaluate, controls, c, t[n], state[n],
-                                                h, step, k0, n_out, work)
+                step, integral = _landing_parts(packed, evaluate, controls, c, t[n], state[n],
+                                                h, step, k0, values[n, 0], work)
                 values[n, 1:] = (integral - values[n, 0] / 6.0) * 6.0 / 5.0
             _check(_same_state(step, state[n + 1]), n, "the next stored state")
     finally:
@@ -268,21 +267,22 @@ def _rk4_stages(evaluate, t, y, h, k0, out, work):
     return y + h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
 
 
-def _landing_parts(sim, evaluate, controls, c, t, y, h, y_plain, k0, n_out, work):
+def _landing_parts(packed, evaluate, controls, c, t, y, h, y_plain, k0, v0, work):
     """A step the simulator split at point c's landing (highjump.runtime.landing), replayed:
-    (end state, the values' integral over the step / h). y_plain: the unsplit step's end."""
-    model = sim.model
-    before = model.anchors.copy()
-    _, tau = landing_step(t, y, y_plain.copy(), h, c, model.packed(), controls,
-                           new_work_arrays(), _stages_at(t, y, k0), np.zeros(N_AUX),
-                           np.zeros(max(len(eom.PRESCRIBED), 1)), np.zeros(8))
-    landed = model.anchors.copy()
-    stage = np.zeros((4, n_out))
-    model.anchors[:] = before
-    stage[0] = _values_at(evaluate, t, y, work, n_out)
+    (end state, the values' integral over the step / h). y_plain: the unsplit step's end; k0
+    and v0: the right-hand side and the values at its start."""
+    anchors = packed.anchors
+    before = anchors.copy()
+    _, tau = landing_step(t, y, y_plain.copy(), h, c, packed, controls, new_work_arrays(),
+                          _stages_at(k0), np.zeros(N_AUX),
+                          np.zeros(max(len(eom.PRESCRIBED), 1)), np.zeros(8))
+    landed = anchors.copy()
+    stage = np.zeros((4, len(v0)))
+    anchors[:] = before
+    stage[0] = v0
     mid = _rk4_stages(evaluate, t, y, tau, k0, stage, work)
     integral = tau * (RK4_WEIGHTS @ stage)
-    model.anchors[:] = landed
+    anchors[:] = landed
     k = np.zeros(N_STATE)
     evaluate(t + tau, mid, work, k, stage[0])
     end = _rk4_stages(evaluate, t + tau, mid, h - tau, k, stage, work)
@@ -290,18 +290,12 @@ def _landing_parts(sim, evaluate, controls, c, t, y, h, y_plain, k0, n_out, work
     return end, integral / h
 
 
-def _stages_at(t, y, k0):
-    """RK4 stage arrays whose first holds the right-hand side at (t, y), as landing_step
-    takes them."""
+def _stages_at(k0):
+    """RK4 stage arrays whose first holds k0, the right-hand side at the step's start, as
+    landing_step takes them."""
     stages = Stages(N_STATE).arrays()
     stages[0][:] = k0
     return stages
-
-
-def _values_at(evaluate, t, y, work, n_out):
-    out = np.zeros(n_out)
-    evaluate(t, y, work, np.zeros(N_STATE), out)
-    return out
 
 
 def integrate(h: float, values: np.ndarray, quadrature: str = "rk4") -> np.ndarray:

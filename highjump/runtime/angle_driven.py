@@ -158,7 +158,9 @@ def _integrate(y, t0, dt, n_max, stop_at_takeoff, p, contact, wobble, anchors, b
         ok = _rk4(t, y, dt, p, contact, wobble, anchors, breaks, coefs, n_pieces, work, stages,
                   force_start)
         hist_force[n] = force_start
-        if ok and dt > 0.0:  # a landing: the step split there, as the torque-driven model's
+        # a landing (a point without an anchor): the step split there, as the torque-driven
+        # model's
+        if ok and dt > 0.0 and (math.isnan(anchors[0]) or math.isnan(anchors[1])):
             prescribed.evaluate_all(breaks, coefs, n_pieces, t, r)
             ad.contact_kinematics(y_start[:NQ], y_start[NQ:], r, p, kin_start)
             prescribed.evaluate_all(breaks, coefs, n_pieces, t + dt, r)

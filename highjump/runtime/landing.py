@@ -62,9 +62,8 @@ def landing_step(t, y_start, y, dt, c, model, controls, work, stages, aux, r, ki
     split at the landing instant, into y: the instant by a bracketed Newton iteration on the
     point's height (takeoff.liftoff_newton, the state an RK4 step from the start, as the
     liftoff's), the point anchored there, then the rest of the step. Takes stages[0] as the
-    right-hand side at
-    (t, y_start), as rk4_step leaves it. Returns (False if a stage failed, the landing's time
-    from the step's start)."""
+    right-hand side at (t, y_start), as rk4_step leaves it. Returns (False if a stage failed,
+    the landing's time from the step's start)."""
     anchors = model.anchors
     lo, hi = 0.0, dt  # out of the ground at lo, in it at hi
     prescribed.evaluate_all(model.pp_breaks, model.pp_coefs, model.pp_n, t, r)
